@@ -1,0 +1,337 @@
+"""Fixed-step dynamics of the catenary with tension-only droppers and a moving contact load.
+
+One step of the generalized-α scheme (:mod:`models.integrators`) solves
+
+    K_eff x_{n+1} = r_n − w Σ_e b_e λ_e + w Nᵀ(x_p) F,        w = 1 − αf
+
+where r_n holds everything known at t_n, λ_e = F_e − F_e^lin ≥ 0 is the correction of each
+piecewise-linear element (non-zero only while a dropper is slack or a support unloaded, see
+:mod:`models.catenary.model`) and F the contact force at the pantograph position x_p.
+
+:class:`CatenaryStepper` factorizes K_eff once (banded Cholesky) with every element in its loaded
+state, and never again: the corrections enter through precomputed influence vectors
+Z = K_eff⁻¹B (Woodbury / capacitance method) and the moving load through K_eff⁻¹ applied to the
+four DOFs of the element under the pantograph (recomputed only when the pantograph enters a new
+element). The unknowns λ and F then solve a small linear complementarity problem
+(:mod:`models.lcp`) whose matrix is the capacitance matrix BᵀZ bordered by the contact terms.
+
+:class:`ReferenceStepper` solves the same discrete equations by semi-smooth Newton iterations that
+refactorize the tangent matrix (scipy's SuperLU) at every iteration: slow, simple and independent,
+it is the check of the fast scheme.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import lapack
+from scipy.sparse.linalg import splu
+
+from models.catenary.assembly import to_banded_upper
+from models.catenary.model import CatenaryModel
+from models.integrators import GeneralizedAlpha
+from models.lcp import solve_lcp
+
+
+class StepperBase:
+    """State and bookkeeping shared by the fast and the reference steppers.
+
+    State at t_n: x, v, a (DOF vectors), lam (corrections λ of the piecewise-linear elements), and
+    the contact load applied at t_n (its DOFs and consistent nodal values).
+    """
+
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
+        self.model = model
+        self.dt = dt
+        self.coef = scheme.coefficients(dt)
+        c = self.coef
+        self.w = c.force_weight
+        bl = model.bilinear
+        self.nonlinear = np.flatnonzero(bl.ratio < 1.0)   # elements that can switch branch
+        self.bl = bl
+        self.kappa = bl.stiffness + bl.damping * c.d0        # dF_lin/dδ_{n+1}
+        n = model.n_dof
+        self.x, self.v, self.a = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.lam = np.zeros(bl.n)
+        self.load_dofs = np.zeros(0, dtype=np.int64)
+        self.load_values = np.zeros(0)
+        self.contact_force = 0.0
+        self._alpha, self._beta = model.rayleigh
+        safe = np.where(bl.dofs >= 0, bl.dofs, 0)
+        self._bl_dofs = safe
+        self._bl_signs = bl.signs * (bl.dofs >= 0)
+
+    # ---- element forces -------------------------------------------------------------------------
+    def _ext(self, vec: np.ndarray) -> np.ndarray:
+        return np.einsum("ij,ij->i", vec[self._bl_dofs], self._bl_signs)
+
+    def _force_offset(self) -> np.ndarray:
+        """A with F_lin_{n+1} = A + κ δ_{n+1} (the known part, from the state at t_n)."""
+        c = self.coef
+        h = -c.d0 * self._ext(self.x) + c.d1 * self._ext(self.v) + c.d2 * self._ext(self.a)
+        return self.bl.static_force + self.bl.damping * h
+
+    def element_forces(self) -> np.ndarray:
+        """Force of every piecewise-linear element at t_n (dropper tension, support load), N."""
+        bl = self.bl
+        lin = bl.static_force + bl.stiffness * self._ext(self.x) + bl.damping * self._ext(self.v)
+        return lin + self.lam
+
+    def _known_rhs(self) -> np.ndarray:
+        """r_n: the right-hand side without the t_{n+1} parts of the corrections and contact load."""
+        c, m = self.coef, self.model
+        pm, pc, pk = c.rhs_parts(self.x, self.v, self.a)
+        return self._add_previous_loads(m.M @ pm + m.C @ pc + m.K @ pk)
+
+    def _add_previous_loads(self, rhs: np.ndarray) -> np.ndarray:
+        """Add the t_n share (αf) of the corrections and of the contact load."""
+        af = self.coef.alpha_f
+        if af:
+            if self.lam.any():
+                rhs -= af * (self._b_matrix @ self.lam)
+            np.add.at(rhs, self.load_dofs, af * self.load_values)
+        return rhs
+
+    @property
+    def _b_matrix(self) -> sp.csr_matrix:
+        if not hasattr(self, "_b_cache"):
+            self._b_cache = self.bl.matrix(self.model.n_dof)
+        return self._b_cache
+
+    def _finish(self, x_new: np.ndarray, lam: np.ndarray, force: float, load_dofs: np.ndarray,
+                load_values: np.ndarray) -> None:
+        self.v, self.a = self.coef.update(x_new, self.x, self.v, self.a)
+        self.x = x_new
+        self.lam = lam
+        self.contact_force = force
+        self.load_dofs, self.load_values = load_dofs, load_values
+
+    def get_state(self) -> dict:
+        """A deep copy of the state (for save/restore)."""
+        return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy(), "lam": self.lam.copy(),
+                "load_dofs": self.load_dofs.copy(), "load_values": self.load_values.copy(),
+                "contact_force": self.contact_force}
+
+    def restore(self, state: dict) -> None:
+        self.x, self.v, self.a = state["x"].copy(), state["v"].copy(), state["a"].copy()
+        self.lam = state["lam"].copy()
+        self.load_dofs, self.load_values = state["load_dofs"].copy(), state["load_values"].copy()
+        self.contact_force = state["contact_force"]
+
+    def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None:
+        """Start at rest in a static equilibrium (x, corrections λ, contact force at ``position``)."""
+        self.x = np.array(x, float)
+        self.v = np.zeros_like(self.x)
+        self.a = np.zeros_like(self.x)
+        self.lam = np.array(lam, float)
+        self.contact_force = float(force)
+        self.load_dofs, self.load_values = self.model.load_vector(position, force)
+
+    def wire_height(self, position: float) -> float:
+        """Contact wire height above its support height at ``position`` and t_n, m."""
+        return self.model.static_height(position)[0] + self.model.wire_displacement(self.x, position)[0]
+
+
+class CatenaryStepper(StepperBase):
+    """The fast stepper (see the module docstring)."""
+
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
+        super().__init__(model, dt, scheme)
+        c = self.coef
+        k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsr()
+        coo = sp.triu(k_eff).tocoo()
+        self.half_bandwidth = int((coo.col - coo.row).max()) if coo.nnz else 0
+        chol, info = lapack.dpbtrf(to_banded_upper(k_eff, self.half_bandwidth))
+        if info != 0:
+            raise np.linalg.LinAlgError(f"effective matrix not positive definite (dpbtrf info {info})")
+        self._chol = chol
+        self._mk = sp.hstack([model.M, model.K]).tocsr()
+        nl = self.nonlinear
+        b_nl = self._b_matrix[:, nl].toarray()
+        self._z = np.asfortranarray(self._solve(b_nl)) if nl.size else np.zeros((model.n_dof, 0))
+        self._h = b_nl.T @ self._z
+        kt = self.w * self.kappa[nl]
+        self._kt = kt
+        m = nl.size
+        self._lcp = np.zeros((m + 1, m + 1))
+        self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
+        self._active = np.zeros(m + 1, dtype=bool)
+        self._element = -1
+        self._nl_dofs = self._bl_dofs[nl]
+        self._nl_signs = self._bl_signs[nl]
+
+    def _solve(self, rhs: np.ndarray) -> np.ndarray:
+        x, info = lapack.dpbtrs(self._chol, rhs if rhs.ndim == 2 else rhs[:, None])
+        if info != 0:
+            raise np.linalg.LinAlgError(f"banded solve failed (dpbtrs info {info})")
+        return x if rhs.ndim == 2 else x[:, 0]
+
+    def _enter_element(self, element: int, dofs: np.ndarray) -> None:
+        n = self.model.n_dof
+        unit = np.zeros((n, 4))
+        keep = dofs >= 0
+        unit[dofs[keep], np.flatnonzero(keep)] = 1.0
+        self._g4 = self._solve(unit)
+        self._g4[:, ~keep] = 0.0
+        self._btg4 = np.einsum("ij,ijk->ik", self._nl_signs, self._g4[self._nl_dofs])
+        self._etg4 = np.where(keep[:, None], self._g4[np.maximum(dofs, 0)], 0.0)
+        self._element = element
+
+    def predict(self, position: float) -> tuple[float, float]:
+        """Start the step to t_{n+1}, when the pantograph is at ``position`` (m).
+
+        Returns (wire_free, compliance): the contact wire height at the contact point (m, above its
+        support height) if the contact force at t_{n+1} were zero and the piecewise-linear elements
+        kept their state, and its rise per newton of upward contact force (m/N)."""
+        self._x_free = self._solve(self._known_rhs())
+        dofs, n_shape, _, element = self.model.contact_point(position)
+        if element != self._element:
+            self._enter_element(element, dofs)
+        self._shape, self._dofs_next = n_shape, dofs
+        z0 = self.model.static_height(position)[0]
+        keep = dofs >= 0
+        self._wire_free = z0 + float(n_shape[keep] @ self._x_free[dofs[keep]])
+        self._ng = float(n_shape @ self._etg4 @ n_shape)
+        return self._wire_free, self.w * self._ng
+
+    def _known_rhs(self) -> np.ndarray:
+        c = self.coef
+        pm, pc, pk = c.rhs_parts(self.x, self.v, self.a)
+        # C = αM + βK: one product with [M K] instead of three
+        return self._add_previous_loads(self._mk @ np.concatenate([pm + self._alpha * pc, pk + self._beta * pc]))
+
+    def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
+        """Finish the step with the penalty contact solved implicitly against the pantograph head.
+
+        ``head_free``: head height (m, same datum as the wire) at t_{n+1} with no contact force,
+        ``head_compliance``: its drop per newton of contact force (m/N). Returns the force, N."""
+        m = self.nonlinear.size
+        w = self.w
+        btg = self._btg4 @ self._shape
+        a_mat = self._lcp
+        a_mat[:m, m] = btg
+        a_mat[m, :m] = -btg
+        a_mat[m, m] = (1.0 / stiffness + head_compliance) / w + self._ng
+        q = np.empty(m + 1)
+        q[:m] = self._q_elements()
+        q[m] = -(head_free - self._wire_free) / w
+        z, self._active = solve_lcp(a_mat, q, self._active)
+        return self._complete(z[:m], float(z[m]))
+
+    def solve_force(self, force: float) -> float:
+        """Finish the step with a given upward contact force at t_{n+1} (N)."""
+        m = self.nonlinear.size
+        q = self._q_elements() + (self._btg4 @ self._shape) * force
+        z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
+        self._active[:m] = act
+        return self._complete(z, float(force))
+
+    def _q_elements(self) -> np.ndarray:
+        nl = self.nonlinear
+        delta_free = np.einsum("ij,ij->i", self._x_free[self._nl_dofs], self._nl_signs)
+        offset = self._force_offset()[nl]
+        return (offset + self.kappa[nl] * delta_free) / self._kt
+
+    def _complete(self, lam_nl: np.ndarray, force: float) -> float:
+        w = self.w
+        x_new = self._x_free
+        active = np.flatnonzero(lam_nl)
+        if active.size:
+            x_new = x_new - w * (self._z[:, active] @ lam_nl[active])
+        if force:
+            x_new = x_new + (w * force) * (self._g4 @ self._shape)
+        lam = np.zeros(self.bl.n)
+        lam[self.nonlinear] = lam_nl
+        keep = self._dofs_next >= 0
+        self._finish(x_new, lam, force, self._dofs_next[keep], self._shape[keep] * force)
+        return force
+
+
+class ReferenceStepper(StepperBase):
+    """Semi-smooth Newton with a refactorized tangent at every iteration (see the module docstring)."""
+
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha,
+                 tol: float = 1e-12, max_iter: int = 50):
+        super().__init__(model, dt, scheme)
+        c = self.coef
+        self._k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsc()
+        self.tol, self.max_iter = tol, max_iter
+
+    def predict(self, position: float) -> tuple[float, float]:
+        self._rhs = self._known_rhs()
+        self._position = position
+        return float("nan"), float("nan")
+
+    def _iterate(self, contact_law) -> tuple[np.ndarray, np.ndarray, float]:
+        return newton_piecewise(self.model, self._k_eff, self._rhs, self.kappa, self._force_offset(),
+                                self.w, self._position, contact_law, self.tol, self.max_iter)
+
+    def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
+        k_eq = stiffness / (1.0 + stiffness * head_compliance)
+
+        def law(z_wire: float) -> tuple[float, float]:
+            gap = head_free - z_wire
+            return (k_eq * gap, -k_eq) if gap > 0 else (0.0, 0.0)
+
+        x, lam, force = self._iterate(law)
+        self._complete(x, lam, force)
+        return force
+
+    def solve_force(self, force: float) -> float:
+        x, lam, _ = self._iterate(lambda z: (force, 0.0))
+        self._complete(x, lam, force)
+        return force
+
+    def _complete(self, x: np.ndarray, lam: np.ndarray, force: float) -> None:
+        dofs, values = self.model.load_vector(self._position, force)
+        self._finish(x, lam, force, dofs, values)
+
+
+def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray, kappa: np.ndarray,
+                     offset: np.ndarray, w: float, position: float, contact_law,
+                     tol: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
+    """Semi-smooth Newton on R(x) = A x − r + w B λ(x) − w Nᵀ F(x), refactorizing at every iteration.
+
+    F_lin = offset + κ Bᵀx; λ = (1 − r)·max(0, −F_lin); ``contact_law(z_wire)`` returns the contact
+    force at the wire height z_wire (m above the support height, at ``position``) and its derivative.
+    Returns (x, λ, F).
+    """
+    bl = model.bilinear
+    b = bl.matrix(model.n_dof)
+    dofs, n_shape, _, _ = model.contact_point(position)
+    keep = dofs >= 0
+    nvec = sp.csr_matrix((n_shape[keep], (np.zeros(keep.sum(), dtype=int), dofs[keep])), shape=(1, model.n_dof))
+    z0 = model.static_height(position)[0]
+    matrix = sp.csc_matrix(matrix)
+    x = splu(matrix).solve(rhs)
+    scale = max(1.0, float(np.abs(rhs).max()), float(np.abs(offset).max()) if offset.size else 1.0)
+    for _ in range(max_iter):
+        f_lin = offset + kappa * (b.T @ x)
+        slack = f_lin < 0.0
+        lam = (1.0 - bl.ratio) * np.where(slack, -f_lin, 0.0)
+        force, dforce = contact_law(z0 + float((nvec @ x)[0]))
+        residual = matrix @ x - rhs + w * (b @ lam) - w * force * nvec.toarray()[0]
+        if np.abs(residual).max() <= tol * scale:
+            return x, lam, force
+        coeff = np.where(slack, -(1.0 - bl.ratio) * kappa, 0.0)
+        tangent = matrix + w * (b @ sp.diags(coeff) @ b.T) - (w * dforce) * (nvec.T @ nvec)
+        x = x - splu(sp.csc_matrix(tangent)).solve(residual)
+    raise RuntimeError("piecewise-linear Newton iterations did not converge")
+
+
+def static_equilibrium(model: CatenaryModel, position: float, head_free: float, head_compliance: float,
+                       stiffness: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Static equilibrium of the catenary pressed by a pantograph head at ``position``.
+
+    The head rests at ``head_free`` (m above the support height) without contact and drops by
+    ``head_compliance`` (m/N) per newton of contact force; penalty stiffness ``stiffness`` (N/m).
+    Returns (x, λ, F): displacements from the unloaded static shape, element corrections, force.
+    """
+    k_eq = stiffness / (1.0 + stiffness * head_compliance)
+
+    def law(z_wire: float) -> tuple[float, float]:
+        gap = head_free - z_wire
+        return (k_eq * gap, -k_eq) if gap > 0 else (0.0, 0.0)
+
+    bl = model.bilinear
+    return newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
+                            1.0, position, law)

@@ -1,0 +1,59 @@
+"""Stations (node positions shared by both wires) of a uniform line."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from models.catenary.params import LineGeometry
+
+
+@dataclass(frozen=True)
+class Stations:
+    """Node stations along the line, shared by the contact and messenger wires.
+
+    x: positions, m, shape (ns,); support: station index of each support, shape (n_spans + 1,);
+    dropper: station index of each dropper, shape (nd,); dropper_span, dropper_index: the span
+    (0-based) and the position in its span (0-based) of each dropper; design_height: contact wire
+    design offset from its support height (minus the presag), m, shape (ns,).
+    """
+
+    x: np.ndarray
+    support: np.ndarray
+    dropper: np.ndarray
+    dropper_span: np.ndarray
+    dropper_index: np.ndarray
+    design_offset: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.x.size
+
+    @property
+    def element_lengths(self) -> np.ndarray:
+        return np.diff(self.x)
+
+
+def build_stations(line: LineGeometry) -> Stations:
+    """Place nodes on every support and dropper, and split each gap between them into
+    ``max(1, round(gap / element_length))`` equal elements."""
+    marks = np.concatenate([[0.0], np.asarray(line.dropper_positions), [line.span_length]])
+    gaps = np.diff(marks)
+    n_el = np.maximum(1, np.rint(gaps / line.element_length).astype(int))
+    local = [np.array([0.0])]
+    for start, gap, n in zip(marks[:-1], gaps, n_el):
+        local.append(start + gap * np.arange(1, n + 1) / n)
+    span_x = np.concatenate(local)                       # 0 .. span_length, both ends included
+    per_span = span_x.size - 1
+    spans = np.arange(line.n_spans)
+    x = (spans[:, None] * line.span_length + span_x[None, :-1]).ravel()
+    x = np.append(x, line.n_spans * line.span_length)
+    support = np.arange(line.n_spans + 1) * per_span
+    mark_station = np.concatenate([[0], np.cumsum(n_el)])[1:-1]   # dropper stations in a span
+    nd = len(line.dropper_positions)
+    dropper = (spans[:, None] * per_span + mark_station[None, :]).ravel()
+    xi = (x - np.floor(x / line.span_length).clip(max=line.n_spans - 1) * line.span_length) / line.span_length
+    design = -4.0 * line.presag * xi * (1.0 - xi)
+    return Stations(x=x, support=support, dropper=dropper,
+                    dropper_span=np.repeat(spans, nd), dropper_index=np.tile(np.arange(nd), line.n_spans),
+                    design_offset=design)

@@ -1,0 +1,236 @@
+"""The assembled catenary: matrices, DOF maps, piecewise-linear elements and the static state.
+
+Equation of motion about the static equilibrium (displacements ``q`` in m and rad)::
+
+    M q̈ + C q̇ + K q + Σ_e b_e (F_e − F_e^lin) = f(t),      C = α M + β K
+
+``K`` holds every element in its loaded state (droppers taut, supports loaded). The piecewise-linear
+("bilinear") elements ``e`` — tension-only droppers, messenger supports that soften once unloaded —
+act along a direction ``b_e`` (a messenger DOF minus a contact-wire DOF for a dropper, minus the
+messenger DOF for a support) with extension ``δ_e = b_eᵀq``::
+
+    F_e^lin = F0_e + k_e δ_e + c_e δ̇_e            (c_e = β k_e, the element's share of C)
+    F_e     = F_e^lin  if F_e^lin ≥ 0,  else  r_e F_e^lin
+
+with F0_e the static force and r_e the stiffness ratio of the second branch (0 for a dropper).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from models.catenary import elements as el
+from models.catenary.assembly import (CONTACT, MESSENGER, DofMap, assemble_matrix, assemble_vector,
+                                      diagonal, wire_element_dofs)
+from models.catenary.geometry import Stations, build_stations
+from models.catenary.params import CatenaryParams, WireParams, check_dropper_model
+from models.catenary.statics import StaticShape, find_shape
+
+DROPPER, SUPPORT = 0, 1
+
+
+@dataclass(frozen=True)
+class BilinearElements:
+    """Piecewise-linear elements (see the module docstring), each of length ne.
+
+    dofs, signs: shape (ne, 2), the direction b = Σ signs·e_dofs (unused slots have dof -1);
+    stiffness k (N/m), damping c (N·s/m), static_force F0 (N), ratio r (second-branch stiffness
+    over k), kind (DROPPER or SUPPORT), owner: index among the droppers or the interior supports.
+    """
+
+    dofs: np.ndarray
+    signs: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    static_force: np.ndarray
+    ratio: np.ndarray
+    kind: np.ndarray
+    owner: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return self.stiffness.size
+
+    def extension(self, q: np.ndarray) -> np.ndarray:
+        """δ = bᵀq for every element, shape (ne,)."""
+        safe = np.where(self.dofs >= 0, self.dofs, 0)
+        return np.einsum("ij,ij->i", q[safe] * (self.dofs >= 0), self.signs)
+
+    def matrix(self, n: int) -> sp.csr_matrix:
+        """B, the n × ne matrix whose columns are the directions b_e."""
+        keep = self.dofs >= 0
+        cols = np.broadcast_to(np.arange(self.n)[:, None], self.dofs.shape)
+        return sp.csr_matrix((self.signs[keep], (self.dofs[keep], cols[keep])), shape=(n, self.n))
+
+
+class CatenaryModel:
+    """Finite-element catenary with a selectable dropper model (``rod``, ``beam`` or ``spring``).
+
+    Wires: Euler–Bernoulli beams with tension, consistent mass. Droppers: ``rod`` — one bar element
+    with consistent axial mass; ``beam`` — one planar frame element (axial, bending and tension
+    stiffness, consistent mass), which brings in the horizontal DOFs of both wires; ``spring`` —
+    a spring k_id with half the dropper mass lumped at each end (or massless). The axial force of
+    every dropper is tension-only (unless ``droppers.tension_only`` is false); messenger supports
+    are bilinear springs; steady arms a lumped mass and a vertical spring on the contact wire.
+    """
+
+    def __init__(self, params: CatenaryParams, dropper_model: str = "rod"):
+        self.params = params
+        self.dropper_model = check_dropper_model(dropper_model)
+        self.stations: Stations = build_stations(params.line)
+        self.shape: StaticShape = find_shape(params, self.stations)
+        self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
+        self._assemble()
+
+    # ---- assembly -------------------------------------------------------------------------------
+    def _wire(self, wire_id: int, wire: WireParams) -> tuple[list, list]:
+        le = self.stations.element_lengths
+        dofs = wire_element_dofs(self.dofs, wire_id)
+        k = el.beam_bending_stiffness(le, wire.EI) + el.beam_geometric_stiffness(le, wire.tension)
+        m = el.beam_mass(le, wire.mass_per_length)
+        ks, ms = [(dofs, k)], [(dofs, m)]
+        if "u" in self.dofs.components:
+            s = np.arange(self.stations.n - 1)
+            ax = np.stack([self.dofs.index(wire_id, "u", s), self.dofs.index(wire_id, "u", s + 1)], axis=1)
+            ks.append((ax, el.bar_stiffness(le, wire.EA / le)))
+            ms.append((ax, el.bar_mass(le, wire.mass_per_length)))
+        return ks, ms
+
+    def dropper_axial_stiffness(self) -> np.ndarray:
+        """Axial stiffness of each dropper in the selected model, N/m."""
+        d = self.params.droppers
+        length = self.shape.dropper_length
+        base = np.full(length.size, d.axial_stiffness) if d.axial_stiffness else d.EA / length
+        if self.dropper_model == "spring" and d.spring_stiffness is not None:
+            return np.full(length.size, d.spring_stiffness)
+        return base
+
+    def _assemble(self) -> None:
+        p, st, dm = self.params, self.stations, self.dofs
+        n = dm.n
+        ks, ms = [], []
+        for wire_id, wire in ((CONTACT, p.contact_wire), (MESSENGER, p.messenger_wire)):
+            k_, m_ = self._wire(wire_id, wire)
+            ks += k_
+            ms += m_
+        d = p.droppers
+        length = self.shape.dropper_length
+        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
+        mass_d = d.mass_per_length * length
+        if self.dropper_model == "rod":
+            ms.append((np.stack([wc, wm], axis=1), el.bar_mass(length, d.mass_per_length)))
+        elif self.dropper_model == "beam":  # beam: frame element from the contact wire node (bottom) to the messenger node (top)
+            k_loc, m_loc = el.frame_matrices(length, 0.0, d.EI, self.shape.dropper_force, d.mass_per_length)
+            t_node = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # (a, t, θ) <- (u, w, θ)
+            t = np.zeros((6, 6))
+            t[:3, :3] = t[3:, 3:] = t_node
+            k_glob = t.T @ k_loc @ t
+            m_glob = t.T @ m_loc @ t
+            fd = np.stack([dm.index(CONTACT, c, st.dropper) for c in ("u", "w", "t")]
+                          + [dm.index(MESSENGER, c, st.dropper) for c in ("u", "w", "t")], axis=1)
+            ks.append((fd, k_glob))
+            ms.append((fd, m_glob))
+        end_mass = 0.5 * mass_d if (self.dropper_model == "spring" and d.spring_end_masses) else 0.0 * mass_d
+        # clamp masses, steady-arm masses and springs
+        interior = st.support[1:-1]
+        w_arm = dm.index(CONTACT, "w", interior)
+        lumped = [(wc, d.clamp_mass_contact + end_mass), (wm, d.clamp_mass_messenger + end_mass),
+                  (w_arm, np.full(w_arm.size, p.supports.steady_arm_mass))]
+        self.M = sum((assemble_matrix(a, b, n) for a, b in ms), sp.csr_matrix((n, n)))
+        self.M = self.M + sum((diagonal(i, np.broadcast_to(v, i.shape), n) for i, v in lumped), sp.csr_matrix((n, n)))
+        k_lin = sum((assemble_matrix(a, b, n) for a, b in ks), sp.csr_matrix((n, n)))
+        k_lin = k_lin + diagonal(w_arm, np.full(w_arm.size, p.supports.steady_arm_stiffness), n)
+
+        # piecewise-linear elements: droppers (axial), messenger supports
+        k_d = self.dropper_axial_stiffness()
+        w_sup = dm.index(MESSENGER, "w", interior)
+        beta = p.damping.rayleigh_beta
+        nd, ns = k_d.size, interior.size
+        k_s = np.full(ns, p.supports.messenger_stiffness)
+        r_s = (p.supports.messenger_stiffness_uplift / p.supports.messenger_stiffness
+               if p.supports.messenger_stiffness_uplift is not None else 1.0)
+        self.bilinear = BilinearElements(
+            dofs=np.concatenate([np.stack([wm, wc], axis=1), np.stack([w_sup, np.full(ns, -1)], axis=1)]),
+            signs=np.concatenate([np.tile([1.0, -1.0], (nd, 1)), np.tile([-1.0, 0.0], (ns, 1))]),
+            stiffness=np.concatenate([k_d, k_s]),
+            damping=beta * np.concatenate([k_d, k_s]),
+            static_force=np.concatenate([self.shape.dropper_force, self.shape.support_force]),
+            ratio=np.concatenate([np.full(nd, 0.0 if d.tension_only else 1.0), np.full(ns, r_s)]),
+            kind=np.concatenate([np.full(nd, DROPPER), np.full(ns, SUPPORT)]),
+            owner=np.concatenate([np.arange(nd), np.arange(ns)]))
+        b = self.bilinear.matrix(n)
+        self.K = (k_lin + b @ sp.diags(self.bilinear.stiffness) @ b.T).tocsr()
+        self.C = (p.damping.rayleigh_alpha * self.M + beta * self.K).tocsr()
+        self.rayleigh = (p.damping.rayleigh_alpha, beta)
+
+    # ---- geometry queries -----------------------------------------------------------------------
+    @property
+    def n_dof(self) -> int:
+        return self.dofs.n
+
+    @property
+    def length(self) -> float:
+        return self.params.line.length
+
+    def contact_point(self, x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """Hermite interpolation of the contact wire at position x (m).
+
+        Returns (dofs, N, dN/dx, element): the 4 reduced DOFs of the element holding x (-1 where
+        constrained) and the shape-function values, so that w(x) = N·q[dofs] and w'(x) = dN·q[dofs].
+        """
+        xs = self.stations.x
+        if not xs[0] <= x <= xs[-1]:
+            raise ValueError(f"position {x} m is outside the line [0, {xs[-1]}] m")
+        e = int(min(np.searchsorted(xs, x, side="right") - 1, xs.size - 2))
+        le = xs[e + 1] - xs[e]
+        n, dn = el.hermite((x - xs[e]) / le, le)
+        return self._element_dofs[e], n, dn, e
+
+    @cached_property
+    def _element_dofs(self) -> np.ndarray:
+        return wire_element_dofs(self.dofs, CONTACT)
+
+    def static_height(self, x: float) -> tuple[float, float]:
+        """Static height of the contact wire above its support height at x, and its slope."""
+        xs = self.stations.x
+        _, n, dn, e = self.contact_point(x)
+        vals = np.array([self.shape.contact_offset[e], self.shape.contact_slope[e],
+                         self.shape.contact_offset[e + 1], self.shape.contact_slope[e + 1]])
+        return float(n @ vals), float(dn @ vals)
+
+    def wire_displacement(self, q: np.ndarray, x: float) -> tuple[float, float]:
+        """Dynamic displacement and slope of the contact wire at x for the DOF vector q."""
+        dofs, n, dn, _ = self.contact_point(x)
+        vals = np.where(dofs >= 0, q[np.maximum(dofs, 0)], 0.0)
+        return float(n @ vals), float(dn @ vals)
+
+    def load_vector(self, x: float, force: float) -> tuple[np.ndarray, np.ndarray]:
+        """Consistent nodal load Nᵀ(x)·F of an upward point force F (N) on the contact wire at x.
+
+        Returns (dofs, values) with constrained DOFs dropped."""
+        dofs, n, _, _ = self.contact_point(x)
+        keep = dofs >= 0
+        return dofs[keep], n[keep] * force
+
+    # ---- results helpers ------------------------------------------------------------------------
+    def registration_dofs(self) -> np.ndarray:
+        """Contact-wire vertical DOF at every interior support (registration point)."""
+        return self.dofs.index(CONTACT, "w", self.stations.support[1:-1])
+
+    def gravity_load(self) -> np.ndarray:
+        """Absolute gravity load on the model's DOFs (wires, droppers, clamps, steady arms), N."""
+        p, st, dm = self.params, self.stations, self.dofs
+        g, n = p.gravity, dm.n
+        le = st.element_lengths
+        f = np.zeros(n)
+        for wire_id, wire in ((CONTACT, p.contact_wire), (MESSENGER, p.messenger_wire)):
+            f += assemble_vector(wire_element_dofs(dm, wire_id), el.beam_uniform_load(le, -wire.mass_per_length * g), n)
+        half = 0.5 * p.droppers.mass_per_length * self.shape.dropper_length * g
+        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
+        f += assemble_vector(wc, -(half + p.droppers.clamp_mass_contact * g), n)
+        f += assemble_vector(wm, -(half + p.droppers.clamp_mass_messenger * g), n)
+        f += assemble_vector(dm.index(CONTACT, "w", st.support[1:-1]), np.full(st.support.size - 2, -p.supports.steady_arm_mass * g), n)
+        return f

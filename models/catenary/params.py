@@ -1,0 +1,172 @@
+"""Catenary parameters (SI units), validated on construction."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from models.params import (ParameterError, check_finite, check_non_negative, check_positive,
+                           check_range)
+
+DROPPER_MODELS = ("rod", "beam", "spring")
+
+
+@dataclass(frozen=True)
+class LineGeometry:
+    """Layout of a uniform line of equal spans; both wires are pinned at the first and last support.
+
+    n_spans: number of spans; span_length: m; dropper_positions: m from each span's left support,
+    strictly increasing and strictly inside the span; contact_wire_height: design height of the
+    contact wire at the supports, m; encumbrance: messenger above contact wire at a support, m;
+    presag: contact wire lowered at mid-span (parabolic profile), m; element_length: target length
+    of the wire beam elements, m (nodes always fall on supports and droppers).
+    """
+
+    n_spans: int
+    span_length: float
+    dropper_positions: tuple[float, ...]
+    contact_wire_height: float = 5.3
+    encumbrance: float = 1.2
+    presag: float = 0.0
+    element_length: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:
+            raise ParameterError("n_spans", self.n_spans, "must be an integer >= 1")
+        check_positive("span_length", self.span_length)
+        if len(self.dropper_positions) < 1:
+            raise ParameterError("dropper_positions", self.dropper_positions, "needs at least one dropper")
+        previous = 0.0
+        for i, x in enumerate(self.dropper_positions):
+            check_finite(f"dropper_positions[{i}]", x)
+            if not 0.0 < x < self.span_length:
+                raise ParameterError(f"dropper_positions[{i}]", x,
+                                     f"dropper outside its span (0, {self.span_length}) m")
+            if x <= previous and i > 0:
+                raise ParameterError(f"dropper_positions[{i}]", x, "positions must be strictly increasing")
+            previous = x
+        check_positive("contact_wire_height", self.contact_wire_height)
+        check_positive("encumbrance", self.encumbrance)
+        check_non_negative("presag", self.presag)
+        if self.presag >= self.encumbrance:
+            raise ParameterError("presag", self.presag, f"must be below the encumbrance {self.encumbrance} m")
+        check_positive("element_length", self.element_length)
+        if self.element_length > self.span_length:
+            raise ParameterError("element_length", self.element_length, "must not exceed the span length")
+
+    @property
+    def length(self) -> float:
+        """Total length of the line, m."""
+        return self.n_spans * self.span_length
+
+
+@dataclass(frozen=True)
+class WireParams:
+    """A tensioned wire. mass_per_length kg/m, tension N, EI N·m², EA N."""
+
+    mass_per_length: float
+    tension: float
+    EI: float
+    EA: float = 1.8e7
+
+    def __post_init__(self) -> None:
+        check_positive("mass_per_length", self.mass_per_length)
+        check_positive("tension", self.tension)
+        check_non_negative("EI", self.EI)
+        check_positive("EA", self.EA)
+
+
+@dataclass(frozen=True)
+class DropperParams:
+    """Droppers.
+
+    EA: axial rigidity, N (rod and beam stiffness EA/L per dropper, unless axial_stiffness is set);
+    axial_stiffness: N/m, the same axial stiffness for every dropper (EN 50318 style), overrides EA;
+    spring_stiffness: k_id of the bilinear spring model, N/m (default: each dropper's axial stiffness);
+    EI: bending rigidity of the beam model, N·m²; mass_per_length: kg/m;
+    clamp_mass_contact / clamp_mass_messenger: lumped clamp masses at the wire ends, kg;
+    tension_only: droppers go slack when their total force would become compressive;
+    spring_end_masses: the spring model puts half the dropper mass at each end (else massless).
+    """
+
+    EA: float = 1.2e6
+    mass_per_length: float = 0.14
+    EI: float = 0.1
+    axial_stiffness: float | None = None
+    spring_stiffness: float | None = None
+    clamp_mass_contact: float = 0.195
+    clamp_mass_messenger: float = 0.165
+    tension_only: bool = True
+    spring_end_masses: bool = True
+
+    def __post_init__(self) -> None:
+        check_positive("EA", self.EA)
+        check_non_negative("mass_per_length", self.mass_per_length)
+        check_non_negative("EI", self.EI)
+        if self.axial_stiffness is not None:
+            check_positive("axial_stiffness", self.axial_stiffness)
+        if self.spring_stiffness is not None:
+            check_positive("spring_stiffness", self.spring_stiffness)
+        check_non_negative("clamp_mass_contact", self.clamp_mass_contact)
+        check_non_negative("clamp_mass_messenger", self.clamp_mass_messenger)
+        if not isinstance(self.tension_only, bool):
+            raise ParameterError("tension_only", self.tension_only, "must be true or false")
+
+
+@dataclass(frozen=True)
+class SupportParams:
+    """Supports at every interior support.
+
+    messenger_stiffness: vertical stiffness of the messenger support while it carries load, N/m;
+    messenger_stiffness_uplift: stiffness once the support is unloaded by uplift (bilinear spring),
+    N/m, default the same (linear); steady_arm_stiffness: vertical stiffness of the registration
+    (steady) arm on the contact wire, N/m; steady_arm_mass: its mass lumped on the contact wire, kg.
+    """
+
+    messenger_stiffness: float = 5.0e4
+    messenger_stiffness_uplift: float | None = None
+    steady_arm_stiffness: float = 300.0
+    steady_arm_mass: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_positive("messenger_stiffness", self.messenger_stiffness)
+        if self.messenger_stiffness_uplift is not None:
+            check_non_negative("messenger_stiffness_uplift", self.messenger_stiffness_uplift)
+            if self.messenger_stiffness_uplift > self.messenger_stiffness:
+                raise ParameterError("messenger_stiffness_uplift", self.messenger_stiffness_uplift,
+                                     f"must not exceed messenger_stiffness {self.messenger_stiffness}")
+        check_non_negative("steady_arm_stiffness", self.steady_arm_stiffness)
+        check_non_negative("steady_arm_mass", self.steady_arm_mass)
+
+
+@dataclass(frozen=True)
+class DampingParams:
+    """Rayleigh damping C = rayleigh_alpha·M + rayleigh_beta·K (alpha 1/s, beta s)."""
+
+    rayleigh_alpha: float = 0.0125
+    rayleigh_beta: float = 1.0e-4
+
+    def __post_init__(self) -> None:
+        check_non_negative("rayleigh_alpha", self.rayleigh_alpha)
+        check_non_negative("rayleigh_beta", self.rayleigh_beta)
+
+
+@dataclass(frozen=True)
+class CatenaryParams:
+    """A whole catenary: geometry, wires, droppers, supports, damping; gravity in m/s²."""
+
+    line: LineGeometry
+    contact_wire: WireParams
+    messenger_wire: WireParams
+    droppers: DropperParams = DropperParams()
+    supports: SupportParams = SupportParams()
+    damping: DampingParams = DampingParams()
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        check_range("gravity", self.gravity, 0.0, 100.0)
+
+
+def check_dropper_model(name: str, field: str = "dropper_model") -> str:
+    """Return ``name`` if it is a known dropper model, else raise a ParameterError naming ``field``."""
+    if name not in DROPPER_MODELS:
+        raise ParameterError(field, name, f"unknown dropper model (choose from {', '.join(DROPPER_MODELS)})")
+    return name

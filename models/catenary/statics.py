@@ -1,0 +1,133 @@
+"""Static shape finding.
+
+The contact wire must hang at its design heights (support height minus presag) at every dropper
+and registration point. The shape is found wire by wire, in the linear (small-slope) model that
+the dynamics uses, with vertical displacements measured from straight reference lines through the
+supports:
+
+1. contact wire alone, pinned at the line ends, its height prescribed at droppers and steady arms:
+   the reactions there are the static dropper forces and steady-arm forces;
+2. messenger alone, pinned at the ends and held at the supports, loaded by its weight, the clamps,
+   the droppers' weight and the dropper forces: the reactions are the support forces;
+3. dropper length = encumbrance + messenger offset − contact-wire offset.
+
+Dropper weight depends on dropper length, so steps 1–3 repeat until the lengths settle (a few
+passes). The dynamic model is then written about this equilibrium: displacement zero is the static
+state and the dynamic run starts from it without transient.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from models.catenary.assembly import assemble_matrix, assemble_vector
+from models.catenary.elements import (beam_bending_stiffness, beam_geometric_stiffness,
+                                      beam_uniform_load)
+from models.catenary.geometry import Stations
+from models.catenary.params import CatenaryParams, WireParams
+
+
+@dataclass(frozen=True)
+class StaticShape:
+    """Static equilibrium found by :func:`find_shape` (forces in N, lengths and offsets in m).
+
+    contact_offset / messenger_offset, contact_slope / messenger_slope: static vertical offsets from
+    the reference lines and slopes at every station, shape (ns,); dropper_length, dropper_force
+    (tension, taken at the contact wire end): shape (nd,); steady_arm_force, support_force: upward
+    force of each interior steady arm on the contact wire and of each interior support on the
+    messenger, shape (n_spans - 1,); end_reaction_contact / end_reaction_messenger: upward reactions
+    at the two pinned line ends, shape (2,); carried_weight: total weight of the catenary, N.
+    """
+
+    contact_offset: np.ndarray
+    contact_slope: np.ndarray
+    messenger_offset: np.ndarray
+    messenger_slope: np.ndarray
+    dropper_length: np.ndarray
+    dropper_force: np.ndarray
+    steady_arm_force: np.ndarray
+    support_force: np.ndarray
+    end_reaction_contact: np.ndarray
+    end_reaction_messenger: np.ndarray
+    carried_weight: float
+
+
+def _wire_system(stations: Stations, wire: WireParams, gravity: float) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Bending + tension stiffness and self-weight load of one wire on DOFs [w0, θ0, w1, θ1, ...]."""
+    le = stations.element_lengths
+    s = np.arange(stations.n - 1)
+    dofs = np.stack([2 * s, 2 * s + 1, 2 * s + 2, 2 * s + 3], axis=1)
+    k = beam_bending_stiffness(le, wire.EI) + beam_geometric_stiffness(le, wire.tension)
+    n = 2 * stations.n
+    load = assemble_vector(dofs, beam_uniform_load(le, -wire.mass_per_length * gravity), n)
+    return assemble_matrix(dofs, k, n), load
+
+
+def _solve_prescribed(k: sp.csr_matrix, load: np.ndarray, fixed: np.ndarray, values: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Solve K q = load with q[fixed] = values; returns (q, upward reactions at the fixed DOFs)."""
+    n = k.shape[0]
+    free = np.setdiff1d(np.arange(n), fixed)
+    q = np.zeros(n)
+    q[fixed] = values
+    rhs = load[free] - k[free][:, fixed] @ values
+    q[free] = spsolve(k[free][:, free].tocsc(), rhs)
+    reactions = (k @ q - load)[fixed]
+    return q, reactions
+
+
+def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
+               tolerance: float = 1e-10) -> StaticShape:
+    """Find the static shape (see the module docstring)."""
+    g = params.gravity
+    drop = params.droppers
+    line = params.line
+    k_c, load_c0 = _wire_system(stations, params.contact_wire, g)
+    k_m, load_m0 = _wire_system(stations, params.messenger_wire, g)
+    d_st = stations.dropper
+    interior = stations.support[1:-1]
+    ends = stations.support[[0, -1]]
+
+    load_c0 = load_c0.copy()
+    load_c0[2 * d_st] -= drop.clamp_mass_contact * g
+    load_c0[2 * interior] -= params.supports.steady_arm_mass * g
+    fixed_c = np.concatenate([2 * ends, 2 * d_st, 2 * interior])
+    values_c = np.concatenate([stations.design_offset[ends], stations.design_offset[d_st],
+                               stations.design_offset[interior]])
+    fixed_m = np.concatenate([2 * ends, 2 * interior])
+
+    length = np.full(d_st.size, line.encumbrance)
+    for _ in range(max_passes):
+        half_weight = 0.5 * drop.mass_per_length * length * g
+        load_c = load_c0.copy()
+        load_c[2 * d_st] -= half_weight
+        q_c, r_c = _solve_prescribed(k_c, load_c, fixed_c, values_c)
+        n_end, n_d = 2, d_st.size
+        dropper_force = r_c[n_end:n_end + n_d]
+        load_m = load_m0.copy()
+        load_m[2 * d_st] -= dropper_force + half_weight + drop.clamp_mass_messenger * g
+        q_m, r_m = _solve_prescribed(k_m, load_m, fixed_m, np.zeros(fixed_m.size))
+        new_length = line.encumbrance + q_m[2 * d_st] - q_c[2 * d_st]
+        converged = np.max(np.abs(new_length - length)) < tolerance
+        length = new_length
+        if converged:
+            break
+    else:  # pragma: no cover - the dropper weight is a small correction; this does not happen
+        raise RuntimeError("static shape finding did not converge")
+    if np.any(length <= 0):
+        raise ValueError(f"encumbrance {line.encumbrance} m is too small: the messenger sags below the "
+                         f"contact wire (shortest dropper {length.min():.3f} m)")
+
+    weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
+    weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g
+    weight += drop.mass_per_length * length.sum() * g + interior.size * params.supports.steady_arm_mass * g
+    return StaticShape(
+        contact_offset=q_c[0::2], contact_slope=q_c[1::2],
+        messenger_offset=q_m[0::2], messenger_slope=q_m[1::2],
+        dropper_length=length, dropper_force=dropper_force,
+        steady_arm_force=r_c[n_end + n_d:], support_force=r_m[2:],
+        end_reaction_contact=r_c[:2], end_reaction_messenger=r_m[:2],
+        carried_weight=float(weight))

@@ -1,0 +1,161 @@
+"""Typed, validated parameter records and their TOML loader.
+
+Every parameter set is a frozen dataclass with SI units. Values are checked in ``__post_init__``;
+a bad value raises :class:`ParameterError`, a ``ValueError`` whose message names the dotted field
+and the value. The loader rejects unknown keys, so a misspelled name never passes silently.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Mapping
+
+
+class ParameterError(ValueError):
+    """A parameter has a bad value, or a parameter file has an unknown or missing key.
+
+    ``field`` is the dotted name (``contact_wire.tension``), ``value`` the offending value.
+    """
+
+    def __init__(self, field: str, value: Any, reason: str):
+        self.field = field
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{field} = {value!r}: {reason}")
+
+    def within(self, prefix: str) -> "ParameterError":
+        """The same error with ``prefix.`` put before the field name."""
+        return ParameterError(f"{prefix}.{self.field}" if self.field else prefix, self.value, self.reason)
+
+
+# ---- checks used by the records' __post_init__ ---------------------------------------------------
+
+def check_finite(name: str, value: float) -> None:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise ParameterError(name, value, "must be a finite number")
+
+
+def check_positive(name: str, value: float) -> None:
+    check_finite(name, value)
+    if value <= 0:
+        raise ParameterError(name, value, "must be > 0")
+
+
+def check_non_negative(name: str, value: float) -> None:
+    check_finite(name, value)
+    if value < 0:
+        raise ParameterError(name, value, "must be >= 0")
+
+
+def check_range(name: str, value: float, low: float, high: float) -> None:
+    check_finite(name, value)
+    if not low <= value <= high:
+        raise ParameterError(name, value, f"must lie in [{low}, {high}]")
+
+
+# ---- generic loader ------------------------------------------------------------------------------
+
+def _convert(tp: Any, value: Any, name: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        inner = [a for a in args if a is not type(None)]
+        return _convert(inner[0], value, name)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise ParameterError(name, value, "must be a table")
+        return from_mapping(tp, value, name)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(name, value, "must be a number")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(name, value, "must be an integer")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(name, value, "must be true or false")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ParameterError(name, value, "must be a string")
+        return value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ParameterError(name, value, "must be a list")
+        return tuple(_convert(args[0], v, f"{name}[{i}]") for i, v in enumerate(value))
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ParameterError(name, value, "must be a table")
+        return {str(k): _convert(args[1], v, f"{name}.{k}") for k, v in value.items()}
+    raise TypeError(f"unsupported parameter type {tp!r} for {name}")
+
+
+def from_mapping(cls: type, data: Mapping[str, Any], prefix: str = "") -> Any:
+    """Build dataclass ``cls`` from a mapping, rejecting unknown keys and converting types.
+
+    Missing keys take the field's default; a missing key without default is an error.
+    Nested dataclass fields are read from sub-tables.
+    """
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    path = (prefix + ".") if prefix else ""
+    for key in data:
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise ParameterError(f"{path}{key}", data[key], f"unknown key (known: {known})")
+    kwargs = {}
+    for name, f in fields.items():
+        if name in data:
+            kwargs[name] = _convert(hints[name], data[name], f"{path}{name}")
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise ParameterError(f"{path}{name}", None, "is required")
+    try:
+        return cls(**kwargs)
+    except ParameterError as err:
+        raise err.within(prefix) if prefix else err
+
+
+def to_mapping(record: Any) -> dict[str, Any]:
+    """The inverse of :func:`from_mapping`: plain dicts, lists and numbers (None values dropped)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        if value is None:
+            continue
+        if dataclasses.is_dataclass(value):
+            value = to_mapping(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        elif isinstance(value, dict):
+            value = dict(value)
+        out[f.name] = value
+    return out
+
+
+def replace_path(record: Any, dotted: str, value: Any) -> Any:
+    """``dataclasses.replace`` through a dotted path (``catenary.contact_wire.tension``).
+
+    ``value`` is converted and validated like a value read from TOML.
+    """
+    head, _, rest = dotted.partition(".")
+    names = {f.name for f in dataclasses.fields(record)}
+    if head not in names:
+        raise ParameterError(dotted, value, f"unknown parameter (known at this level: {', '.join(sorted(names))})")
+    current = getattr(record, head)
+    if rest:
+        if not dataclasses.is_dataclass(current):
+            raise ParameterError(dotted, value, f"{head} has no sub-parameters")
+        try:
+            new = replace_path(current, rest, value)
+        except ParameterError as err:
+            raise err.within(head) from None
+    else:
+        hints = typing.get_type_hints(type(record))
+        new = _convert(hints[head], value, head)
+    return dataclasses.replace(record, **{head: new})

@@ -27,13 +27,20 @@ def solve_lcp(A: np.ndarray, q: np.ndarray, active: np.ndarray | None = None,
     z = np.zeros(n)
     for it in range(max_block + max_murty):
         z[:] = 0.0
-        if act.any():
-            idx = np.flatnonzero(act)
-            try:
-                z[idx] = np.linalg.solve(A[np.ix_(idx, idx)], -q[idx])
-            except np.linalg.LinAlgError as err:
-                raise LCPError(f"singular complementarity block: {err}") from None
-        w = q + A @ z
+        idx = np.flatnonzero(act)
+        if idx.size == 1:                               # the usual case: only the contact is active
+            i = int(idx[0])
+            if A[i, i] == 0.0:
+                raise LCPError("singular complementarity block")
+            z[i] = -q[i] / A[i, i]
+            w = q + A[:, i] * z[i]
+        else:
+            if idx.size:
+                try:
+                    z[idx] = np.linalg.solve(A[np.ix_(idx, idx)], -q[idx])
+                except np.linalg.LinAlgError as err:
+                    raise LCPError(f"singular complementarity block: {err}") from None
+            w = q + A[:, idx] @ z[idx]
         bad_z = act & (z < -scale)
         bad_w = ~act & (w < -scale)
         if not bad_z.any() and not bad_w.any():

@@ -132,11 +132,16 @@ class StepperBase:
 
 
 class CatenaryStepper(StepperBase):
-    """The fast stepper (see the module docstring)."""
+    """The fast stepper (see the module docstring).
+
+    Hot-path layout: the state is one (3, n) array S = [x, v, a], so that the known right-hand side
+    is a single sparse product R·S and the velocity/acceleration update a single (2 × 3)·S product.
+    """
 
     def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
         super().__init__(model, dt, scheme)
         c = self.coef
+        n = model.n_dof
         k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsr()
         coo = sp.triu(k_eff).tocoo()
         self.half_bandwidth = int((coo.col - coo.row).max()) if coo.nnz else 0
@@ -144,20 +149,59 @@ class CatenaryStepper(StepperBase):
         if info != 0:
             raise np.linalg.LinAlgError(f"effective matrix not positive definite (dpbtrf info {info})")
         self._chol = chol
-        self._mk = sp.hstack([model.M, model.K]).tocsr()
+        # r_n = M·pm + C·pc + K·pk with (pm, pc, pk) linear in (x, v, a) and C = αM + βK
+        am, af = c.alpha_m, c.alpha_f
+        pm = np.array([(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am])
+        pc = np.array([(1 - af) * c.d0, -((1 - af) * c.d1 + af), -(1 - af) * c.d2])
+        pk = np.array([-af, 0.0, 0.0])
+        mcoef, kcoef = pm + self._alpha * pc, pk + self._beta * pc
+        self._r = sp.hstack([mcoef[j] * model.M + kcoef[j] * model.K for j in range(3)]).tocsr()
+        self._update = np.array([[c.d0, c.d1, c.d2], [c.c0, -c.c1, -c.c2]])
+        self._state = np.zeros((3, n))
+        self._bind()
+        # piecewise-linear elements: influence vectors Z = K_eff⁻¹B and capacitance matrix BᵀZ
         nl = self.nonlinear
-        b_nl = self._b_matrix[:, nl].toarray()
-        self._z = np.asfortranarray(self._solve(b_nl)) if nl.size else np.zeros((model.n_dof, 0))
-        self._h = b_nl.T @ self._z
-        kt = self.w * self.kappa[nl]
+        b_nl = self._b_matrix[:, nl]
+        self._bt_nl = b_nl.T.tocsr()
+        self._z = np.asfortranarray(self._solve(b_nl.toarray())) if nl.size else np.zeros((n, 0))
+        self._h = (b_nl.T @ self._z) if nl.size else np.zeros((0, 0))
+        # F_lin_{n+1} = F0 + c·(−d0 δ_n + d1 δ̇_n + d2 δ̈_n) + κ δ_{n+1}: the known part as one product
+        cd = sp.diags(self.bl.damping[nl])
+        self._offset_matrix = sp.hstack([-c.d0 * cd @ self._bt_nl, c.d1 * cd @ self._bt_nl,
+                                         c.d2 * cd @ self._bt_nl]).tocsr()
+        self._f0_nl = self.bl.static_force[nl]
+        self._kappa_nl = self.kappa[nl]
+        kt = self.w * self._kappa_nl
         self._kt = kt
         m = nl.size
-        self._lcp = np.zeros((m + 1, m + 1))
+        self._lcp = np.zeros((m + 1, m + 1), order="F")
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
         self._active = np.zeros(m + 1, dtype=bool)
         self._element = -1
-        self._nl_dofs = self._bl_dofs[nl]
-        self._nl_signs = self._bl_signs[nl]
+        self._lam_buf = np.zeros(self.bl.n)
+
+    def _bind(self) -> None:
+        self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]
+
+    def _finish(self, x_new, lam, force, load_dofs, load_values) -> None:
+        state = np.empty_like(self._state)
+        self._state[0] = x_new - self._state[0]            # dx, in place: the old x is not needed
+        np.dot(self._update, self._state, out=state[1:])
+        state[0] = x_new
+        self._state = state
+        self._bind()
+        self.lam, self.contact_force = lam, force
+        self.load_dofs, self.load_values = load_dofs, load_values
+
+    def restore(self, state: dict) -> None:
+        super().restore(state)
+        self._state = np.stack([self.x, self.v, self.a])
+        self._bind()
+
+    def set_static_state(self, x, lam, force, position) -> None:
+        super().set_static_state(x, lam, force, position)
+        self._state = np.stack([self.x, self.v, self.a])
+        self._bind()
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
         x, info = lapack.dpbtrs(self._chol, rhs if rhs.ndim == 2 else rhs[:, None])
@@ -172,9 +216,18 @@ class CatenaryStepper(StepperBase):
         unit[dofs[keep], np.flatnonzero(keep)] = 1.0
         self._g4 = self._solve(unit)
         self._g4[:, ~keep] = 0.0
-        self._btg4 = np.einsum("ij,ijk->ik", self._nl_signs, self._g4[self._nl_dofs])
+        self._btg4 = self._bt_nl @ self._g4
         self._etg4 = np.where(keep[:, None], self._g4[np.maximum(dofs, 0)], 0.0)
         self._element = element
+
+    def _known_rhs(self) -> np.ndarray:
+        rhs = self._r @ self._state.ravel()
+        af = self.coef.alpha_f
+        if af:
+            if self.lam.any():
+                rhs -= af * (self._b_matrix @ self.lam)
+            rhs[self.load_dofs] += af * self.load_values
+        return rhs
 
     def predict(self, position: float) -> tuple[float, float]:
         """Start the step to t_{n+1}, when the pantograph is at ``position`` (m).
@@ -186,18 +239,15 @@ class CatenaryStepper(StepperBase):
         dofs, n_shape, _, element = self.model.contact_point(position)
         if element != self._element:
             self._enter_element(element, dofs)
-        self._shape, self._dofs_next = n_shape, dofs
-        z0 = self.model.static_height(position)[0]
         keep = dofs >= 0
-        self._wire_free = z0 + float(n_shape[keep] @ self._x_free[dofs[keep]])
+        self._shape, self._dofs_next = n_shape, dofs
+        self._load_dofs_next, self._shape_kept = dofs[keep], n_shape[keep]
+        z0 = self.model.static_height(position)[0]
+        self._wire_free = z0 + float(self._shape_kept @ self._x_free[self._load_dofs_next])
         self._ng = float(n_shape @ self._etg4 @ n_shape)
+        self._q = (self._f0_nl + self._offset_matrix @ self._state.ravel()
+                   + self._kappa_nl * (self._bt_nl @ self._x_free)) / self._kt
         return self._wire_free, self.w * self._ng
-
-    def _known_rhs(self) -> np.ndarray:
-        c = self.coef
-        pm, pc, pk = c.rhs_parts(self.x, self.v, self.a)
-        # C = αM + βK: one product with [M K] instead of three
-        return self._add_previous_loads(self._mk @ np.concatenate([pm + self._alpha * pc, pk + self._beta * pc]))
 
     def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
         """Finish the step with the penalty contact solved implicitly against the pantograph head.
@@ -212,7 +262,7 @@ class CatenaryStepper(StepperBase):
         a_mat[m, :m] = -btg
         a_mat[m, m] = (1.0 / stiffness + head_compliance) / w + self._ng
         q = np.empty(m + 1)
-        q[:m] = self._q_elements()
+        q[:m] = self._q
         q[m] = -(head_free - self._wire_free) / w
         z, self._active = solve_lcp(a_mat, q, self._active)
         return self._complete(z[:m], float(z[m]))
@@ -220,29 +270,25 @@ class CatenaryStepper(StepperBase):
     def solve_force(self, force: float) -> float:
         """Finish the step with a given upward contact force at t_{n+1} (N)."""
         m = self.nonlinear.size
-        q = self._q_elements() + (self._btg4 @ self._shape) * force
+        q = self._q + (self._btg4 @ self._shape) * force
         z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         self._active[:m] = act
         return self._complete(z, float(force))
-
-    def _q_elements(self) -> np.ndarray:
-        nl = self.nonlinear
-        delta_free = np.einsum("ij,ij->i", self._x_free[self._nl_dofs], self._nl_signs)
-        offset = self._force_offset()[nl]
-        return (offset + self.kappa[nl] * delta_free) / self._kt
 
     def _complete(self, lam_nl: np.ndarray, force: float) -> float:
         w = self.w
         x_new = self._x_free
         active = np.flatnonzero(lam_nl)
         if active.size:
-            x_new = x_new - w * (self._z[:, active] @ lam_nl[active])
+            x_new -= w * (self._z[:, active] @ lam_nl[active])
         if force:
-            x_new = x_new + (w * force) * (self._g4 @ self._shape)
-        lam = np.zeros(self.bl.n)
-        lam[self.nonlinear] = lam_nl
-        keep = self._dofs_next >= 0
-        self._finish(x_new, lam, force, self._dofs_next[keep], self._shape[keep] * force)
+            x_new += (w * force) * (self._g4 @ self._shape)
+        if active.size or self.lam.any():
+            lam = np.zeros(self.bl.n)
+            lam[self.nonlinear] = lam_nl
+        else:
+            lam = self.lam
+        self._finish(x_new, lam, force, self._load_dofs_next, self._shape_kept * force)
         return force
 
 

@@ -83,6 +83,7 @@ class CatenaryModel:
         self.stations: Stations = build_stations(params.line)
         self.shape: StaticShape = find_shape(params, self.stations)
         self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
+        self._last_point = None
         self._assemble()
 
     # ---- assembly -------------------------------------------------------------------------------
@@ -181,13 +182,18 @@ class CatenaryModel:
         Returns (dofs, N, dN/dx, element): the 4 reduced DOFs of the element holding x (-1 where
         constrained) and the shape-function values, so that w(x) = N·q[dofs] and w'(x) = dN·q[dofs].
         """
+        cached = self._last_point
+        if cached is not None and cached[0] == x:
+            return cached[1]
         xs = self.stations.x
         if not xs[0] <= x <= xs[-1]:
             raise ValueError(f"position {x} m is outside the line [0, {xs[-1]}] m")
         e = int(min(np.searchsorted(xs, x, side="right") - 1, xs.size - 2))
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
-        return self._element_dofs[e], n, dn, e
+        result = (self._element_dofs[e], n, dn, e)
+        self._last_point = (x, result)
+        return result
 
     @cached_property
     def _element_dofs(self) -> np.ndarray:
@@ -195,7 +201,6 @@ class CatenaryModel:
 
     def static_height(self, x: float) -> tuple[float, float]:
         """Static height of the contact wire above its support height at x, and its slope."""
-        xs = self.stations.x
         _, n, dn, e = self.contact_point(x)
         vals = np.array([self.shape.contact_offset[e], self.shape.contact_slope[e],
                          self.shape.contact_offset[e + 1], self.shape.contact_slope[e + 1]])

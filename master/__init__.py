@@ -1,0 +1,1 @@
+"""Co-simulation master, command-line interface, results and analysis."""

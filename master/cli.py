@@ -1,0 +1,154 @@
+"""``python -m master``: run simulations from the command line.
+
+User mistakes (bad options, bad presets) print one line and exit with status 2, no traceback.
+Heavy modules are imported inside the commands, so ``--help`` is instant.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """A mistake of the user's: reported in one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line instead of usage + message
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def _parse_set(items: list[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise UsageError(f"--set {item!r}: expected NAME=VALUE")
+        out[name.strip()] = _parse_value(text.strip())
+    return out
+
+
+def _parse_value(text: str) -> object:
+    import tomllib
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="python -m master", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    run = sub.add_parser("run", help="run one simulation and write its results folder")
+    run.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
+    run.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
+    run.add_argument("--speed", type=float, help="train speed, km/h")
+    run.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
+    run.add_argument("--time-step", type=float, help="integration time step, s")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
+    run.add_argument("--monolithic", action="store_true",
+                     help="use the monolithic reference solver (catenary and pantograph in one process)")
+    run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
+    run.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    sub.add_parser("presets", help="list the shipped presets")
+    return parser
+
+
+def _resolve_preset(args: argparse.Namespace):
+    from models.presets import load_preset
+    preset = load_preset(args.preset)
+    changes: dict[str, object] = {}
+    if args.dropper:
+        changes["simulation.dropper_model"] = args.dropper
+    if args.speed is not None:
+        changes["simulation.speed_kmh"] = args.speed
+    if args.duration is not None:
+        changes["simulation.duration"] = args.duration
+    if args.time_step is not None:
+        changes["simulation.time_step"] = args.time_step
+    changes.update(_parse_set(args.set))
+    return preset.replace(**changes)
+
+
+def _progress(quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+    start = time.perf_counter()
+
+    def show(step: int, total: int) -> None:
+        elapsed = time.perf_counter() - start
+        if elapsed < 2.0 and step < total:
+            return
+        width = 30
+        done = int(width * step / total)
+        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * step / total:5.1f} %  {elapsed:6.1f} s")
+        if step >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    preset = _resolve_preset(args)
+    sim = preset.simulation
+    if not args.monolithic:
+        raise UsageError("the FMU co-simulation is not available in this version; add --monolithic")
+    from master.results import write_results
+    from models.monolithic import MonolithicSolver
+    solver = MonolithicSolver(preset)
+    result = solver.run(progress=_progress(args.quiet))
+    out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
+    inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
+              "duration_s": preset.duration, "time_step_s": sim.time_step, "solver": "monolithic"}
+    summary = write_results(result, out, inputs)
+    if not args.quiet:
+        print(format_summary(summary, out))
+    return 0
+
+
+def format_summary(summary: dict, out: Path) -> str:
+    cf = summary["contact_force"]
+    inp = summary["inputs"]
+    t = summary["timing"]
+    lo, hi = summary["analysis_section_m"]
+    slack = sum(1 for d in summary["droppers"] if d["min"] <= 0.0)
+    lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
+             f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')})",
+             f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
+             f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
+             f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
+             f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
+             f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm",
+             f"droppers that went slack: {slack} of {len(summary['droppers'])}",
+             f"wall time {t['wall_s']:.2f} s (real-time factor {t['real_time_factor']:.3f})",
+             f"results: {out}"]
+    return "\n".join(lines)
+
+
+def cmd_presets(args: argparse.Namespace) -> int:
+    from models.presets import available_presets, load_preset
+    for name in available_presets():
+        print(f"{name:16s} {load_preset(name).preset.description}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        args = build_parser().parse_args(argv)
+        return {"run": cmd_run, "presets": cmd_presets}[args.command](args)
+    except UsageError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except ValueError as err:   # ParameterError and other bad values given by the user
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130

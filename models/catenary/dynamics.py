@@ -178,7 +178,7 @@ class CatenaryStepper(StepperBase):
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
         self._active = np.zeros(m + 1, dtype=bool)
         self._element = -1
-        self._lam_buf = np.zeros(self.bl.n)
+        self._zero_m = np.zeros(m)
 
     def _bind(self) -> None:
         self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]
@@ -261,9 +261,16 @@ class CatenaryStepper(StepperBase):
         a_mat[:m, m] = btg
         a_mat[m, :m] = -btg
         a_mat[m, m] = (1.0 / stiffness + head_compliance) / w + self._ng
+        q_c = -(head_free - self._wire_free) / w
+        if not self._active[:m].any():
+            # usual case: every element in its loaded state; try contact on, then contact off
+            force = max(0.0, -q_c / a_mat[m, m])
+            if np.all(self._q + btg * force >= -1e-12 * max(1.0, float(np.abs(self._q).max()))):
+                self._active[m] = force > 0.0
+                return self._complete(self._zero_m, force)
         q = np.empty(m + 1)
         q[:m] = self._q
-        q[m] = -(head_free - self._wire_free) / w
+        q[m] = q_c
         z, self._active = solve_lcp(a_mat, q, self._active)
         return self._complete(z[:m], float(z[m]))
 

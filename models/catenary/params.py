@@ -125,6 +125,7 @@ class SupportParams:
     messenger_stiffness_uplift: float | None = None
     steady_arm_stiffness: float = 300.0
     steady_arm_mass: float = 1.0
+    steady_arm_holds_height: bool = True
 
     def __post_init__(self) -> None:
         check_positive("messenger_stiffness", self.messenger_stiffness)

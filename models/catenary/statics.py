@@ -1,12 +1,17 @@
 """Static shape finding.
 
 The contact wire must hang at its design heights (support height minus presag) at every dropper
-and registration point. The shape is found wire by wire, in the linear (small-slope) model that
+and, by default, at every registration point: the contact wire height at a support is a design
+quantity that the registration (steady) arm is adjusted to hold, so the arm takes the static vertical
+force this needs (``supports.steady_arm_holds_height``). With that switch off, the arm carries no
+static load, and the wire height at the registration point follows from equilibrium: a level wire
+then sags there by a few millimetres between the first droppers of two spans, and with presag the
+wire's kink between the end droppers loads those droppers instead of the arm. The shape is found wire by wire, in the linear (small-slope) model that
 the dynamics uses, with vertical displacements measured from straight reference lines through the
 supports:
 
-1. contact wire alone, pinned at the line ends, its height prescribed at droppers and steady arms:
-   the reactions there are the static dropper forces and steady-arm forces;
+1. contact wire alone, pinned at the line ends, its height prescribed at the droppers (and the
+   registration points): the reactions there are the static dropper (and steady-arm) forces;
 2. messenger alone, pinned at the ends and held at the supports, loaded by its weight, the clamps,
    the droppers' weight and the dropper forces: the reactions are the support forces;
 3. dropper length = encumbrance + messenger offset − contact-wire offset.
@@ -37,7 +42,7 @@ class StaticShape:
     contact_offset / messenger_offset, contact_slope / messenger_slope: static vertical offsets from
     the reference lines and slopes at every station, shape (ns,); dropper_length, dropper_force
     (tension, taken at the contact wire end): shape (nd,); steady_arm_force, support_force: upward
-    force of each interior steady arm on the contact wire and of each interior support on the
+    static force of each interior steady arm on the contact wire and of each interior support on the
     messenger, shape (n_spans - 1,); end_reaction_contact / end_reaction_messenger: upward reactions
     at the two pinned line ends, shape (2,); carried_weight: total weight of the catenary, N.
     """
@@ -94,9 +99,10 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     load_c0 = load_c0.copy()
     load_c0[2 * d_st] -= drop.clamp_mass_contact * g
     load_c0[2 * interior] -= params.supports.steady_arm_mass * g
-    fixed_c = np.concatenate([2 * ends, 2 * d_st, 2 * interior])
+    held = interior if params.supports.steady_arm_holds_height else interior[:0]
+    fixed_c = np.concatenate([2 * ends, 2 * d_st, 2 * held])
     values_c = np.concatenate([stations.design_offset[ends], stations.design_offset[d_st],
-                               stations.design_offset[interior]])
+                               stations.design_offset[held]])
     fixed_m = np.concatenate([2 * ends, 2 * interior])
 
     length = np.full(d_st.size, line.encumbrance)
@@ -128,6 +134,7 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         contact_offset=q_c[0::2], contact_slope=q_c[1::2],
         messenger_offset=q_m[0::2], messenger_slope=q_m[1::2],
         dropper_length=length, dropper_force=dropper_force,
-        steady_arm_force=r_c[n_end + n_d:], support_force=r_m[2:],
+        steady_arm_force=r_c[n_end + n_d:] if held.size else np.zeros(interior.size),
+        support_force=r_m[2:],
         end_reaction_contact=r_c[:2], end_reaction_messenger=r_m[:2],
         carried_weight=float(weight))

@@ -99,11 +99,12 @@ def test_stiffness_positive_semidefinite(name):
 
 @pytest.mark.parametrize("name", ["beam_mass", "bar_mass", "frame_M"])
 def test_mass_positive_definite(name):
-    """Kinetic energy ½q̇ᵀMq̇ > 0 for q̇ != 0: all eigenvalues of M strictly positive (> 1e-6·λmax,
-    the consistent cubic mass has condition number ~ 10² · (1 + 1/l²))."""
+    """Kinetic energy ½q̇ᵀMq̇ > 0 for q̇ != 0: all eigenvalues of M strictly positive. Threshold
+    λmin > 1e-8·λmax: a singular matrix would give |λmin| ~ 1e-16·λmax, while the smallest genuine
+    ratio here is ~6e-5 (l = 0.25 m; the θ-entries of the beam mass scale with l²)."""
     for m in ALL_MATRICES[name]():
         lam = np.linalg.eigvalsh(m)
-        assert lam.min() > 1e-6 * lam.max(), f"{name}: eigenvalues {lam}"
+        assert lam.min() > 1e-8 * lam.max(), f"{name}: eigenvalues {lam}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -244,8 +245,9 @@ def test_hermite_interpolates_cubic_exactly(l):
 
 @pytest.mark.parametrize("l", [0.4, 1.0, 7.5])
 def test_hermite_derivative_matches_finite_difference(l):
-    """dN/dx equals the central difference [N(ξ+h) − N(ξ−h)]/(2hl). For cubics the truncation
-    error is h²·|N'''|/6 <= 2e-10 (h = 1e-5), plus round-off ~1e-11: tolerance 1e-8 relative."""
+    """dN/dx equals the central difference [N(ξ+h) - N(ξ-h)]/(2hl). For cubics the truncation
+    error is exactly h²·N'''(ξ)/(6l) <= h²·max(2/l, 1) (h = 1e-5), round-off ~1e-11·max(1, 1/l):
+    tolerance 1e-8·max(1, 1/l) absolute (the w-entries of dN scale as 1/l, the θ-entries as 1)."""
     h = 1e-5
     for xi in np.linspace(0.05, 0.95, 10):
         fd = (hermite(xi + h, l)[0] - hermite(xi - h, l)[0]) / (2 * h * l)

@@ -265,7 +265,7 @@ class CatenaryStepper(StepperBase):
         if not self._active[:m].any():
             # usual case: every element in its loaded state; try contact on, then contact off
             force = max(0.0, -q_c / a_mat[m, m])
-            if np.all(self._q + btg * force >= -1e-12 * max(1.0, float(np.abs(self._q).max()))):
+            if m == 0 or np.all(self._q + btg * force >= -1e-12 * max(1.0, float(np.abs(self._q).max()))):
                 self._active[m] = force > 0.0
                 return self._complete(self._zero_m, force)
         q = np.empty(m + 1)

@@ -1,0 +1,50 @@
+"""Tension-only droppers and bilinear supports: slackening, and the fast scheme against the
+refactorizing reference over whole runs."""
+import numpy as np
+import pytest
+
+from models.monolithic import MonolithicSolver
+from tests.helpers import short_line
+
+HARD_UPLIFT = {"pantograph.static_uplift": 260.0, "simulation.speed_kmh": 300.0,
+               "simulation.start_position": 70.0, "simulation.duration": 0.5}
+
+
+def _relative(a, b):
+    return np.abs(a - b).max() / np.abs(b).max()
+
+
+@pytest.mark.parametrize("dropper", ["rod", "beam", "spring"])
+def test_droppers_go_slack_and_fast_scheme_matches_reference(dropper):
+    preset = short_line(**HARD_UPLIFT)
+    fast = MonolithicSolver(preset, dropper).run()
+    ref = MonolithicSolver(preset, dropper, reference=True).run()
+    forces = fast.dropper_force
+    scale = np.abs(forces).max()
+    assert forces.min() >= -1e-9 * scale, "a dropper pushed"
+    slack = np.abs(forces) <= 1e-9 * scale
+    assert slack.any(axis=0).sum() >= 2, "the run never slackened a dropper"
+    assert fast.slack_droppers.max() >= 2
+    assert _relative(fast.contact_force, ref.contact_force) < 1e-8
+    assert _relative(fast.dropper_force, ref.dropper_force) < 1e-8
+    assert _relative(fast.support_uplift, ref.support_uplift) < 1e-8
+
+
+def test_linear_droppers_carry_compression():
+    preset = short_line(**{**HARD_UPLIFT, "catenary.droppers.tension_only": False})
+    result = MonolithicSolver(preset, "rod").run()
+    assert result.dropper_force.min() < -1.0
+    assert result.slack_droppers.max() == 0
+
+
+def test_bilinear_supports_match_reference():
+    """Messenger supports four times softer once unloaded: a second piecewise-linear law. Linear
+    droppers pass the (exaggerated) uplift on to the messenger, so that the supports unload."""
+    preset = short_line(**{**HARD_UPLIFT, "catenary.supports.messenger_stiffness_uplift": 12500.0,
+                           "catenary.droppers.tension_only": False,
+                           "pantograph.static_uplift": 3000.0, "simulation.start_position": 100.0})
+    fast = MonolithicSolver(preset, "rod").run()
+    ref = MonolithicSolver(preset, "rod", reference=True).run()
+    assert (fast.support_force < 0).any(), "no support was unloaded"
+    assert _relative(fast.support_force, ref.support_force) < 1e-8
+    assert _relative(fast.contact_force, ref.contact_force) < 1e-8

@@ -1,0 +1,68 @@
+"""Monolithic solver: invariants of whole runs."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from models.monolithic import MonolithicSolver
+from models.presets import load_preset
+from tests.helpers import short_line
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name, changes", [
+    ("en50318-2002", {"simulation.speed_kmh": 250.0}),
+    ("seed-350", {"simulation.duration": 4.0}),
+])
+def test_mean_contact_force_equals_static_uplift(name, changes):
+    """Momentum balance of the pantograph over the run: the time-average of the contact force is
+    the static plus aerodynamic uplift minus the ground spring's mean force k_N·mean(q_N)."""
+    preset = load_preset(name).replace(**changes)
+    result = MonolithicSolver(preset).run()
+    pan = preset.pantograph
+    expected = (pan.static_uplift + pan.aerodynamic_force(preset.simulation.speed_kmh)
+                - pan.stiffnesses[-1] * result.pantograph[:, -1].mean())
+    assert result.contact_force.mean() == pytest.approx(expected, rel=0.01)
+    # and the run is not trivial: the force varies and stays in contact
+    assert result.contact_force.std() > 0.1 * expected
+
+
+def test_start_from_static_equilibrium_has_no_transient():
+    """At walking pace the pantograph stays in its static equilibrium: no start-up transient."""
+    preset = short_line(**{"simulation.speed_kmh": 0.1, "simulation.start_position": 100.0,
+                           "simulation.duration": 0.2})
+    solver = MonolithicSolver(preset)
+    result = solver.run()
+    f0 = result.contact_force[0]
+    assert f0 == pytest.approx(preset.pantograph.static_uplift - preset.pantograph.stiffnesses[-1]
+                               * result.pantograph[0, -1], rel=1e-9)
+    assert np.abs(result.contact_force - f0).max() < 1e-3 * f0
+    assert np.abs(solver.cat_step.v).max() < 1e-3      # quasi-static: train speed × wire slope
+
+
+def test_contact_force_of_the_three_dropper_models_agree():
+    """The seed paper's finding (contact force within 1.5 % across dropper models) holds in the mean
+    and the standard deviation on a short line."""
+    preset = short_line(spans=6, **{"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
+                                    "simulation.duration": 2.5})
+    stats = {}
+    for dropper in ("rod", "beam", "spring"):
+        f = MonolithicSolver(preset, dropper).run().contact_force
+        stats[dropper] = (f.mean(), f.std())
+    for dropper in ("beam", "spring"):
+        assert stats[dropper][0] == pytest.approx(stats["rod"][0], rel=0.015)
+        assert stats[dropper][1] == pytest.approx(stats["rod"][1], rel=0.05)
+
+
+def test_physics_core_never_imports_fmi_code():
+    code = ("import sys, models, models.monolithic, models.catenary.dynamics, models.presets; "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('fmpy', 'pythonfmu', 'fmus', 'master')]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for path in (ROOT / "models").rglob("*.py"):
+        text = path.read_text()
+        assert "import fmpy" not in text and "pythonfmu" not in text, path

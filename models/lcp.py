@@ -8,6 +8,9 @@ suffices) and falls back to Murty's least-index rule, which terminates for every
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
+
+_gesv = lapack.get_lapack_funcs("gesv", dtype=np.float64)
 
 
 class LCPError(RuntimeError):
@@ -23,33 +26,35 @@ def solve_lcp(A: np.ndarray, q: np.ndarray, active: np.ndarray | None = None,
     """
     n = q.size
     act = np.zeros(n, dtype=bool) if active is None else np.array(active, dtype=bool)
-    scale = tol * max(1.0, float(np.max(np.abs(q))) if n else 1.0)
-    z = np.zeros(n)
+    scale = -tol * max(1.0, float(np.abs(q).max()) if n else 1.0)
     for it in range(max_block + max_murty):
-        z[:] = 0.0
         idx = np.flatnonzero(act)
-        if idx.size == 1:                               # the usual case: only the contact is active
-            i = int(idx[0])
-            if A[i, i] == 0.0:
-                raise LCPError("singular complementarity block")
-            z[i] = -q[i] / A[i, i]
-            w = q + A[:, i] * z[i]
-        else:
-            if idx.size:
-                try:
-                    z[idx] = np.linalg.solve(A[np.ix_(idx, idx)], -q[idx])
-                except np.linalg.LinAlgError as err:
-                    raise LCPError(f"singular complementarity block: {err}") from None
-            w = q + A[:, idx] @ z[idx]
-        bad_z = act & (z < -scale)
-        bad_w = ~act & (w < -scale)
-        if not bad_z.any() and not bad_w.any():
-            z[~act] = 0.0
-            np.maximum(z, 0.0, out=z)
+        z_idx = _solve_block(A, q, idx)
+        w = q + A[:, idx] @ z_idx if idx.size else q
+        bad = (w < scale) & ~act
+        bad[idx] = z_idx < scale
+        if not bad.any():
+            z = np.zeros(n)
+            z[idx] = np.maximum(z_idx, 0.0)
             return z, act
         if it < max_block:
-            act = act ^ (bad_z | bad_w)                 # block pivot: flip every violator
+            act ^= bad                                  # block pivot: flip every violator
         else:
-            i = int(np.flatnonzero(bad_z | bad_w)[0])   # Murty: flip the first violator only
+            i = int(np.argmax(bad))                     # Murty: flip the first violator only
             act[i] = not act[i]
     raise LCPError(f"complementarity problem of size {n} did not converge")
+
+
+def _solve_block(A: np.ndarray, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    if idx.size == 0:
+        return np.zeros(0)
+    if idx.size == 1:
+        a = A[idx[0], idx[0]]
+        if a == 0.0:
+            raise LCPError("singular complementarity block")
+        return -q[idx] / a
+    sub = A.take(idx, axis=0).take(idx, axis=1)
+    _, _, z, info = _gesv(sub, -q[idx])
+    if info != 0:
+        raise LCPError(f"singular complementarity block (dgesv info {info})")
+    return z

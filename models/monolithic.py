@@ -83,12 +83,17 @@ class MonolithicSolver:
         self.cat_step = stepper(self.catenary, self.dt, self.scheme)
         self.pan_step = PantographStepper(self.pantograph, self.dt, self.scheme)
         self.roof_motion = roof_motion
+        self._steady_load: np.ndarray | None = None
         self.n_steps = int(round(preset.duration / self.dt))
         out = sim.output_step
         self.output_every = 1 if out is None else int(round(out / self.dt))
 
     def _pantograph_load(self, t: float) -> np.ndarray:
-        zb, vb = self.roof_motion(t) if self.roof_motion else (0.0, 0.0)
+        if self.roof_motion is None:
+            if self._steady_load is None:
+                self._steady_load = self.pantograph.load(self.pantograph.uplift(self.preset.simulation.speed_kmh))
+            return self._steady_load
+        zb, vb = self.roof_motion(t)
         return self.pantograph.load(self.pantograph.uplift(self.preset.simulation.speed_kmh), zb, vb)
 
     def start(self) -> None:
@@ -128,7 +133,7 @@ class MonolithicSolver:
             rec["time"][i], rec["position"][i] = t, xp
             rec["contact_force"][i] = cs.contact_force
             rec["head"][i] = ps.q[0]
-            rec["wire"][i] = cs.wire_height(xp)
+            rec["wire"][i] = cs.contact_wire_height
             rec_drop[i] = forces[drop]
             rec_sup[i] = forces[sup]
             rec_up[i] = cs.x[reg]

@@ -55,6 +55,8 @@ class StepperBase:
         self.load_dofs = np.zeros(0, dtype=np.int64)
         self.load_values = np.zeros(0)
         self.contact_force = 0.0
+        #: contact wire height (m above its support height) at the contact point at t_n
+        self.contact_wire_height = float("nan")
         self._alpha, self._beta = model.rayleigh
         safe = np.where(bl.dofs >= 0, bl.dofs, 0)
         self._bl_dofs = safe
@@ -62,7 +64,16 @@ class StepperBase:
 
     # ---- element forces -------------------------------------------------------------------------
     def _ext(self, vec: np.ndarray) -> np.ndarray:
-        return np.einsum("ij,ij->i", vec[self._bl_dofs], self._bl_signs)
+        """δ = Bᵀvec for every piecewise-linear element (last axis of ``vec`` is the DOF axis)."""
+        return (vec[..., self._bl_dofs[:, 0]] * self._bl_signs[:, 0]
+                + vec[..., self._bl_dofs[:, 1]] * self._bl_signs[:, 1])
+
+    def _scatter_corrections(self, rhs: np.ndarray, lam: np.ndarray, weight: float) -> None:
+        """rhs −= weight·B·λ, touching only the elements with λ ≠ 0."""
+        idx = np.flatnonzero(lam)
+        if idx.size:
+            for col in (0, 1):
+                np.subtract.at(rhs, self._bl_dofs[idx, col], weight * self._bl_signs[idx, col] * lam[idx])
 
     def _force_offset(self) -> np.ndarray:
         """A with F_lin_{n+1} = A + κ δ_{n+1} (the known part, from the state at t_n)."""
@@ -86,8 +97,7 @@ class StepperBase:
         """Add the t_n share (αf) of the corrections and of the contact load."""
         af = self.coef.alpha_f
         if af:
-            if self.lam.any():
-                rhs -= af * (self._b_matrix @ self.lam)
+            self._scatter_corrections(rhs, self.lam, af)
             np.add.at(rhs, self.load_dofs, af * self.load_values)
         return rhs
 
@@ -109,13 +119,14 @@ class StepperBase:
         """A deep copy of the state (for save/restore)."""
         return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy(), "lam": self.lam.copy(),
                 "load_dofs": self.load_dofs.copy(), "load_values": self.load_values.copy(),
-                "contact_force": self.contact_force}
+                "contact_force": self.contact_force, "contact_wire_height": self.contact_wire_height}
 
     def restore(self, state: dict) -> None:
         self.x, self.v, self.a = state["x"].copy(), state["v"].copy(), state["a"].copy()
         self.lam = state["lam"].copy()
         self.load_dofs, self.load_values = state["load_dofs"].copy(), state["load_values"].copy()
         self.contact_force = state["contact_force"]
+        self.contact_wire_height = state["contact_wire_height"]
 
     def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None:
         """Start at rest in a static equilibrium (x, corrections λ, contact force at ``position``)."""
@@ -125,6 +136,7 @@ class StepperBase:
         self.lam = np.array(lam, float)
         self.contact_force = float(force)
         self.load_dofs, self.load_values = self.model.load_vector(position, force)
+        self.contact_wire_height = self.wire_height(position)
 
     def wire_height(self, position: float) -> float:
         """Contact wire height above its support height at ``position`` and t_n, m."""
@@ -135,7 +147,8 @@ class CatenaryStepper(StepperBase):
     """The fast stepper (see the module docstring).
 
     Hot-path layout: the state is one (3, n) array S = [x, v, a], so that the known right-hand side
-    is a single sparse product R·S and the velocity/acceleration update a single (2 × 3)·S product.
+    is a (2 × 3)·S product followed by one sparse product with [M K], and the velocity/acceleration
+    update a single (2 × 3)·S product.
     """
 
     def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
@@ -154,8 +167,9 @@ class CatenaryStepper(StepperBase):
         pm = np.array([(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am])
         pc = np.array([(1 - af) * c.d0, -((1 - af) * c.d1 + af), -(1 - af) * c.d2])
         pk = np.array([-af, 0.0, 0.0])
-        mcoef, kcoef = pm + self._alpha * pc, pk + self._beta * pc
-        self._r = sp.hstack([mcoef[j] * model.M + kcoef[j] * model.K for j in range(3)]).tocsr()
+        # rhs = [M K]·(coef·S): one small dense product, then one sparse product
+        self._rhs_coef = np.stack([pm + self._alpha * pc, pk + self._beta * pc])
+        self._mk = sp.hstack([model.M, model.K]).tocsr()
         self._update = np.array([[c.d0, c.d1, c.d2], [c.c0, -c.c1, -c.c2]])
         self._state = np.zeros((3, n))
         self._bind()
@@ -165,10 +179,10 @@ class CatenaryStepper(StepperBase):
         self._bt_nl = b_nl.T.tocsr()
         self._z = np.asfortranarray(self._solve(b_nl.toarray())) if nl.size else np.zeros((n, 0))
         self._h = (b_nl.T @ self._z) if nl.size else np.zeros((0, 0))
-        # F_lin_{n+1} = F0 + c·(−d0 δ_n + d1 δ̇_n + d2 δ̈_n) + κ δ_{n+1}: the known part as one product
-        cd = sp.diags(self.bl.damping[nl])
-        self._offset_matrix = sp.hstack([-c.d0 * cd @ self._bt_nl, c.d1 * cd @ self._bt_nl,
-                                         c.d2 * cd @ self._bt_nl]).tocsr()
+        # F_lin_{n+1} = F0 + c·(−d0 δ_n + d1 δ̇_n + d2 δ̈_n) + κ δ_{n+1}
+        self._h_coef = np.array([-c.d0, c.d1, c.d2])
+        self._damping_nl = self.bl.damping[nl]
+        self._nl_dofs, self._nl_signs = self._bl_dofs[nl], self._bl_signs[nl]
         self._f0_nl = self.bl.static_force[nl]
         self._kappa_nl = self.kappa[nl]
         kt = self.w * self._kappa_nl
@@ -178,7 +192,12 @@ class CatenaryStepper(StepperBase):
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
         self._active = np.zeros(m + 1, dtype=bool)
         self._element = -1
+        self._g4_dofs = np.full(4, -1)
         self._zero_m = np.zeros(m)
+
+    def _ext_nl(self, vec: np.ndarray) -> np.ndarray:
+        return (vec[..., self._nl_dofs[:, 0]] * self._nl_signs[:, 0]
+                + vec[..., self._nl_dofs[:, 1]] * self._nl_signs[:, 1])
 
     def _bind(self) -> None:
         self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]
@@ -210,23 +229,31 @@ class CatenaryStepper(StepperBase):
         return x if rhs.ndim == 2 else x[:, 0]
 
     def _enter_element(self, element: int, dofs: np.ndarray) -> None:
+        """Influence columns K_eff⁻¹e_j of the element's four DOFs; the columns of DOFs shared with
+        the previous element (the common node) are kept, the others solved for."""
         n = self.model.n_dof
-        unit = np.zeros((n, 4))
         keep = dofs >= 0
-        unit[dofs[keep], np.flatnonzero(keep)] = 1.0
-        self._g4 = self._solve(unit)
-        self._g4[:, ~keep] = 0.0
-        self._btg4 = self._bt_nl @ self._g4
-        self._etg4 = np.where(keep[:, None], self._g4[np.maximum(dofs, 0)], 0.0)
+        g4t = np.zeros((4, n))
+        old = dict(zip(self._g4_dofs.tolist(), range(4))) if self._element >= 0 else {}
+        todo = [j for j in range(4) if keep[j] and int(dofs[j]) not in old]
+        for j in range(4):
+            if keep[j] and int(dofs[j]) in old:
+                g4t[j] = self._g4t[old[int(dofs[j])]]
+        if todo:
+            unit = np.zeros((n, len(todo)), order="F")
+            unit[dofs[todo], np.arange(len(todo))] = 1.0
+            g4t[todo] = self._solve(unit).T
+        self._g4t, self._g4_dofs = g4t, np.where(keep, dofs, -1)
+        self._btg4 = (self._bt_nl @ g4t.T)
+        self._etg4 = np.where(keep[:, None], g4t.T[np.maximum(dofs, 0)], 0.0)
         self._element = element
 
     def _known_rhs(self) -> np.ndarray:
-        rhs = self._r @ self._state.ravel()
+        rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
         af = self.coef.alpha_f
         if af:
-            if self.lam.any():
-                rhs -= af * (self._b_matrix @ self.lam)
-            rhs[self.load_dofs] += af * self.load_values
+            self._scatter_corrections(rhs, self.lam, af)
+            rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
         return rhs
 
     def predict(self, position: float) -> tuple[float, float]:
@@ -242,11 +269,12 @@ class CatenaryStepper(StepperBase):
         keep = dofs >= 0
         self._shape, self._dofs_next = n_shape, dofs
         self._load_dofs_next, self._shape_kept = dofs[keep], n_shape[keep]
-        z0 = self.model.static_height(position)[0]
+        self._wire_static = z0 = self.model.static_height(position)[0]
         self._wire_free = z0 + float(self._shape_kept @ self._x_free[self._load_dofs_next])
         self._ng = float(n_shape @ self._etg4 @ n_shape)
-        self._q = (self._f0_nl + self._offset_matrix @ self._state.ravel()
-                   + self._kappa_nl * (self._bt_nl @ self._x_free)) / self._kt
+        ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
+        self._q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
+                   + self._kappa_nl * self._ext_nl(self._x_free)) / self._kt
         return self._wire_free, self.w * self._ng
 
     def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
@@ -289,13 +317,14 @@ class CatenaryStepper(StepperBase):
         if active.size:
             x_new -= w * (self._z[:, active] @ lam_nl[active])
         if force:
-            x_new += (w * force) * (self._g4 @ self._shape)
+            x_new += (w * force) * (self._shape @ self._g4t)
         if active.size or self.lam.any():
             lam = np.zeros(self.bl.n)
             lam[self.nonlinear] = lam_nl
         else:
             lam = self.lam
         self._finish(x_new, lam, force, self._load_dofs_next, self._shape_kept * force)
+        self.contact_wire_height = self._wire_static + float(self._shape_kept @ x_new[self._load_dofs_next])
         return force
 
 
@@ -337,6 +366,7 @@ class ReferenceStepper(StepperBase):
     def _complete(self, x: np.ndarray, lam: np.ndarray, force: float) -> None:
         dofs, values = self.model.load_vector(self._position, force)
         self._finish(x, lam, force, dofs, values)
+        self.contact_wire_height = self.wire_height(self._position)
 
 
 def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray, kappa: np.ndarray,

@@ -78,6 +78,13 @@ class PantographStepper:
         #: head displacement per unit downward contact force at t_{n+1}, m/N
         self.compliance = c.force_weight * self._k_eff_inv[0, 0]
         n = model.n
+        # K_eff⁻¹·(M pm + C pc + K pk) as one (n × 3n) matrix acting on [q, v, a]
+        am, af = c.alpha_m, c.alpha_f
+        pm = [(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am]
+        pc = [(1 - af) * c.d0, -((1 - af) * c.d1 + af), -(1 - af) * c.d2]
+        pk = [-af, 0.0, 0.0]
+        self._free_matrix = self._k_eff_inv @ np.hstack(
+            [pm[j] * model.M + pc[j] * model.C + pk[j] * model.K for j in range(3)])
         self.q, self.v, self.a = np.zeros(n), np.zeros(n), np.zeros(n)
         self.load_now = np.zeros(n)
         self.force_now = 0.0
@@ -94,12 +101,11 @@ class PantographStepper:
 
     def predict(self, load_next: np.ndarray) -> float:
         """Head displacement at t_{n+1} if the contact force there were zero, m."""
-        c, m = self.coef, self.model
-        pm, pc, pk = c.rhs_parts(self.q, self.v, self.a)
+        c = self.coef
         f = c.force_weight * load_next + c.alpha_f * self.load_now
         f[0] -= c.alpha_f * self.force_now
         self._load_next = load_next
-        self._free = self._k_eff_inv @ (f + m.M @ pm + m.C @ pc + m.K @ pk)
+        self._free = self._k_eff_inv @ f + self._free_matrix @ np.concatenate([self.q, self.v, self.a])
         return float(self._free[0])
 
     def finish(self, contact_force: float) -> None:

@@ -302,6 +302,22 @@ class CatenaryStepper(StepperBase):
         z, self._active = solve_lcp(a_mat, q, self._active)
         return self._complete(z[:m], float(z[m]))
 
+    def affine_response(self, force_guess: float) -> tuple[float, float]:
+        """The contact wire height at t_{n+1} as an affine function of the contact force there,
+        z = z0 + c·F, linearized at ``force_guess`` (the slack state the droppers take under that
+        force is kept). Returns (z0, c) in m and m/N; call after :meth:`predict`."""
+        m = self.nonlinear.size
+        btg = self._btg4 @ self._shape
+        z, act = solve_lcp(self._lcp[:m, :m], self._q + btg * force_guess, self._active[:m])
+        idx = np.flatnonzero(act)
+        slope = self._ng
+        height = self._wire_free + self.w * self._ng * force_guess
+        if idx.size:
+            slope += float(btg[idx] @ np.linalg.solve(self._lcp[np.ix_(idx, idx)], btg[idx]))
+            height -= self.w * float(btg[idx] @ z[idx])
+        compliance = self.w * slope
+        return height - compliance * force_guess, compliance
+
     def solve_force(self, force: float) -> float:
         """Finish the step with a given upward contact force at t_{n+1} (N)."""
         m = self.nonlinear.size

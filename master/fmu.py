@@ -1,0 +1,190 @@
+"""Building the FMUs and hosting them with fmpy.
+
+``build_fmus`` runs ``pythonfmu build`` in a subprocess (the build imports and instantiates the
+slave class, which must not happen inside the caller's interpreter), bundles the ``models`` package
+into each FMU's resources, and then declares the true output dependencies in the model description
+(every output is computed at the communication point from the state, none depends directly on an
+input). FMU instances are owned by :class:`FmuInstance`, a context manager; after an fmi2Fatal the
+instance is never called again.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+ROOT = Path(__file__).resolve().parents[1]
+FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py",
+               "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py"}
+DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
+
+
+class FmuError(RuntimeError):
+    """An FMI call failed; ``status`` is the FMI status, ``messages`` what the FMU logged."""
+
+    def __init__(self, message: str, status: int | None = None, messages: list[str] | None = None):
+        self.status = status
+        self.messages = messages or []
+        detail = "; ".join(self.messages[-3:])
+        super().__init__(f"{message}" + (f": {detail}" if detail else ""))
+
+
+def _sources() -> list[Path]:
+    files = [p for p in (ROOT / "models").rglob("*") if p.suffix in (".py", ".toml")]
+    return files + list(FMU_SOURCES.values())
+
+
+def fmus_up_to_date(build_dir: Path = DEFAULT_BUILD_DIR) -> bool:
+    newest = max(p.stat().st_mtime for p in _sources())
+    fmus = [build_dir / f"{name}.fmu" for name in FMU_SOURCES]
+    return all(f.exists() and f.stat().st_mtime >= newest for f in fmus)
+
+
+def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict[str, Path]:
+    """Build both FMUs into ``build_dir`` (skipped when newer than every source, unless ``force``)."""
+    build_dir = Path(build_dir)
+    out = {name: build_dir / f"{name}.fmu" for name in FMU_SOURCES}
+    if not force and fmus_up_to_date(build_dir):
+        return out
+    for script in FMU_SOURCES.values():
+        if not script.exists():
+            raise FileNotFoundError(f"FMU source {script} is missing: build from a checkout of the repository")
+    build_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    for name, script in FMU_SOURCES.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            staging = Path(tmp) / "models"
+            shutil.copytree(ROOT / "models", staging, ignore=shutil.ignore_patterns("__pycache__"))
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging),
+                   "-d", tmp, "--handle-state", "--serialize-state"]
+            proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
+            built = Path(tmp) / f"{name}.fmu"
+            if proc.returncode != 0 or not built.exists():
+                raise FmuError(f"building {name} failed", messages=[proc.stderr.strip()[-2000:]])
+            _declare_dependencies(built)
+            shutil.move(str(built), out[name])
+    return out
+
+
+def _declare_dependencies(fmu: Path) -> None:
+    """Rewrite modelDescription.xml: outputs depend on no input directly (dependencies="")."""
+    with zipfile.ZipFile(fmu) as zin:
+        items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
+    root = ElementTree.fromstring(items["modelDescription.xml"])
+    outputs = root.find("ModelStructure/Outputs")
+    if outputs is not None:
+        for unknown in outputs.findall("Unknown"):
+            unknown.set("dependencies", "")
+    items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name, data in items.items():
+            zout.writestr(name, data)
+    tmp.replace(fmu)
+
+
+class FmuInstance:
+    """One instance of an FMU in this process (fmpy ``FMU2Slave``), as a context manager.
+
+    Values are read and written by variable name; log messages are kept in ``messages``.
+    """
+
+    def __init__(self, path: Path, instance_name: str):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.fmi2 import defaultCallbacks
+        self.path = Path(path)
+        self.md = read_model_description(str(self.path))
+        self._dir = extract(str(self.path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
+        self.messages: list[str] = []
+        self.fatal = False
+
+        def logger(env, name, status, category, message):
+            self.messages.append(f"[{status}] {message.decode('utf-8', 'replace') if message else ''}")
+
+        self._callbacks = fmi2CallbackFunctions()
+        self._logger = fmi2CallbackLoggerTYPE(logger)
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self._instantiated = False
+        self._terminated = False
+
+    def __enter__(self) -> "FmuInstance":
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        self._instantiated = True
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        try:
+            if self._instantiated and not self.fatal:
+                if not self._terminated:
+                    try:
+                        self.slave.terminate()
+                    except Exception:
+                        pass
+                self.slave.freeInstance()
+        finally:
+            self._instantiated = False
+            shutil.rmtree(self._dir, ignore_errors=True)
+
+    def call(self, what: str, fn, *args):
+        from fmpy.fmi1 import FMICallException
+        try:
+            return fn(*args)
+        except FMICallException as err:
+            status = getattr(err, "status", None)
+            if status == 4:
+                self.fatal = True
+            raise FmuError(f"{self.md.modelName}: {what} returned status {status}", status, self.messages) from None
+
+    def set(self, **values) -> None:
+        for name, value in values.items():
+            if name not in self.vr:
+                raise FmuError(f"{self.md.modelName} has no variable {name!r}")
+            kind = self.types[name]
+            vr = [self.vr[name]]
+            if kind == "Real":
+                self.call(f"set {name}", self.slave.setReal, vr, [float(value)])
+            elif kind == "Integer":
+                self.call(f"set {name}", self.slave.setInteger, vr, [int(value)])
+            elif kind == "Boolean":
+                self.call(f"set {name}", self.slave.setBoolean, vr, [bool(value)])
+            else:
+                self.call(f"set {name}", self.slave.setString, vr, [str(value)])
+
+    def get_reals(self, names: list[str]) -> list[float]:
+        return self.call("getReal", self.slave.getReal, [self.vr[n] for n in names])
+
+    def setup(self, parameters: dict, start_inputs: dict | None = None) -> None:
+        """setupExperiment, parameters, inputs, initialization mode; raises FmuError when the FMU
+        refused its parameters."""
+        self.call("setupExperiment", self.slave.setupExperiment, None, 0.0)
+        self.call("enterInitializationMode", self.slave.enterInitializationMode)
+        self.set(**parameters)
+        self.set(**(start_inputs or {}))
+        self.call("exitInitializationMode", self.slave.exitInitializationMode)
+        errors = [m for m in self.messages if m.startswith("[3]") or m.startswith("[4]")]
+        if errors:
+            raise FmuError(f"{self.md.modelName} refused its parameters", 3, errors)
+
+    def do_step(self, t: float, h: float) -> None:
+        self.call(f"doStep at t = {t:g} s", self.slave.doStep, t, h)
+
+    def get_state(self):
+        return self.call("getFMUstate", self.slave.getFMUstate)
+
+    def set_state(self, state) -> None:
+        self.call("setFMUstate", self.slave.setFMUstate, state)

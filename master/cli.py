@@ -53,10 +53,21 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                      help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
     run.add_argument("--monolithic", action="store_true",
-                     help="use the monolithic reference solver (catenary and pantograph in one process)")
+                     help="use the monolithic reference solver (catenary and pantograph in one process) "
+                          "instead of the FMU co-simulation")
+    run.add_argument("--exchange-period", type=float,
+                     help="co-simulation exchange period, s (default: the time step)")
+    run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                     help="co-simulation ordering (default: gauss-seidel)")
+    run.add_argument("--iterations", type=int, default=0,
+                     help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
+    run.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
     run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sub.add_parser("presets", help="list the shipped presets")
+    build = sub.add_parser("build-fmus", help="build the catenary and pantograph FMUs")
+    build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")
+    build.add_argument("--force", action="store_true", help="rebuild even when up to date")
     return parser
 
 
@@ -97,18 +108,35 @@ def _progress(quiet: bool):
 def cmd_run(args: argparse.Namespace) -> int:
     preset = _resolve_preset(args)
     sim = preset.simulation
-    if not args.monolithic:
-        raise UsageError("the FMU co-simulation is not available in this version; add --monolithic")
     from master.results import write_results
-    from models.monolithic import MonolithicSolver
-    solver = MonolithicSolver(preset)
-    result = solver.run(progress=_progress(args.quiet))
+    if args.iterations < 0:
+        raise UsageError(f"--iterations {args.iterations}: must be >= 0")
+    progress = _progress(args.quiet)
+    if args.monolithic:
+        from models.monolithic import MonolithicSolver
+        result = MonolithicSolver(preset).run(progress=progress)
+        solver = {"solver": "monolithic"}
+    else:
+        from master.fmu import DEFAULT_BUILD_DIR
+        from master.run import check_exchange_period, run_fmus
+        h = check_exchange_period(preset, args.exchange_period)
+        result = run_fmus(preset, h, args.coupling, args.iterations, build_dir=args.build_dir or DEFAULT_BUILD_DIR,
+                          progress=progress)
+        solver = {"solver": "co-simulation (FMUs)", "coupling": args.coupling, "exchange_period_s": h,
+                  "iterations": args.iterations}
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
     inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
-              "duration_s": preset.duration, "time_step_s": sim.time_step, "solver": "monolithic"}
+              "duration_s": preset.duration, "time_step_s": sim.time_step, **solver}
     summary = write_results(result, out, inputs)
     if not args.quiet:
         print(format_summary(summary, out))
+    return 0
+
+
+def cmd_build_fmus(args: argparse.Namespace) -> int:
+    from master.fmu import DEFAULT_BUILD_DIR, build_fmus
+    for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
+        print(f"{name}: {path}")
     return 0
 
 
@@ -119,7 +147,8 @@ def format_summary(summary: dict, out: Path) -> str:
     lo, hi = summary["analysis_section_m"]
     slack = sum(1 for d in summary["droppers"] if d["min"] <= 0.0)
     lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
-             f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')})",
+             f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
+             + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)" if 'coupling' in inp else ")"),
              f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
              f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
              f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
@@ -142,11 +171,14 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         args = build_parser().parse_args(argv)
-        return {"run": cmd_run, "presets": cmd_presets}[args.command](args)
+        return {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus}[args.command](args)
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except ValueError as err:   # ParameterError and other bad values given by the user
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

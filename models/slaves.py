@@ -136,8 +136,8 @@ class CatenarySlave:
         self._check_position(end)
         for j in range(k):
             xp = position + speed * (j + 1) * self.dt
-            if self._prepared is None or self._prepared != xp:
-                self.stepper.predict(xp)
+            if self._prepared is None or abs(self._prepared - xp) > 1e-9:
+                self.stepper.predict(xp)      # else the prediction of _prepare() is this step's
             self._prepared = None
             self.stepper.solve_force(float(contact_force))
             self.step_index += 1

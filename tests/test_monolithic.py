@@ -63,6 +63,7 @@ def test_physics_core_never_imports_fmi_code():
             "print(bad); sys.exit(1 if bad else 0)")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    import re
+    pattern = re.compile(r"^\s*(from|import)\s+(fmpy|pythonfmu|fmus|master)\b", re.MULTILINE)
     for path in (ROOT / "models").rglob("*.py"):
-        text = path.read_text()
-        assert "import fmpy" not in text and "pythonfmu" not in text, path
+        assert not pattern.search(path.read_text()), path

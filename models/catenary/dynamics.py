@@ -308,7 +308,11 @@ class CatenaryStepper(StepperBase):
         force is kept). Returns (z0, c) in m and m/N; call after :meth:`predict`."""
         m = self.nonlinear.size
         btg = self._btg4 @ self._shape
-        z, act = solve_lcp(self._lcp[:m, :m], self._q + btg * force_guess, self._active[:m])
+        q = self._q + btg * force_guess
+        if not self._active[:m].any() and (m == 0 or q.min() >= -1e-12 * max(1.0, float(np.abs(q).max()))):
+            compliance = self.w * self._ng                   # every element stays in its loaded state
+            return self._wire_free, compliance
+        z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         idx = np.flatnonzero(act)
         slope = self._ng
         height = self._wire_free + self.w * self._ng * force_guess

@@ -83,7 +83,7 @@ class CatenaryModel:
         self.stations: Stations = build_stations(params.line)
         self.shape: StaticShape = find_shape(params, self.stations)
         self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
-        self._last_point = None
+        self._last_points: list = []
         self._assemble()
 
     # ---- assembly -------------------------------------------------------------------------------
@@ -182,9 +182,9 @@ class CatenaryModel:
         Returns (dofs, N, dN/dx, element): the 4 reduced DOFs of the element holding x (-1 where
         constrained) and the shape-function values, so that w(x) = N·q[dofs] and w'(x) = dN·q[dofs].
         """
-        cached = self._last_point
-        if cached is not None and cached[0] == x:
-            return cached[1]
+        for cached in self._last_points:             # the current and the next position
+            if cached[0] == x:
+                return cached[1]
         xs = self.stations.x
         if not xs[0] <= x <= xs[-1]:
             raise ValueError(f"position {x} m is outside the line [0, {xs[-1]}] m")
@@ -192,7 +192,7 @@ class CatenaryModel:
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
         result = (self._element_dofs[e], n, dn, e)
-        self._last_point = (x, result)
+        self._last_points = [(x, result), self._last_points[0]] if self._last_points else [(x, result)]
         return result
 
     @cached_property

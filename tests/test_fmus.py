@@ -1,0 +1,266 @@
+"""The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
+save/restore, several instances, refused inputs, and the coupled co-simulation against the
+monolithic solver."""
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from master.cosim import FmuCatenary, FmuPantograph, Vehicle, cosimulate
+from master.fmu import FmuError, FmuInstance, build_fmus
+from models.catenary.dynamics import newton_piecewise
+from models.catenary.model import CatenaryModel
+from models.monolithic import MonolithicSolver
+from models.pantograph.model import PantographModel
+from tests.helpers import short_line
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return build_fmus(tmp_path_factory.mktemp("fmus"), force=True)
+
+
+def _preset_file(tmp_path, preset, name="line.toml"):
+    path = tmp_path / name
+    path.write_text(preset.to_toml())
+    return path
+
+
+def test_fmus_validate(fmus):
+    from fmpy.validation import validate_fmu
+    for path in fmus.values():
+        assert validate_fmu(str(path)) == [], path
+
+
+def test_outputs_declare_no_direct_feedthrough(fmus):
+    from fmpy import read_model_description
+    for path in fmus.values():
+        md = read_model_description(str(path))
+        assert md.outputs and all(u.dependencies == [] for u in md.outputs)
+
+
+def test_catenary_fmu_settles_on_the_static_solution(fmus, tmp_path):
+    """A constant upward force at a fixed point, near-critical mass damping of the slowest modes: the wire settles where the core's
+    static solver puts it (droppers slackening included)."""
+    preset = short_line()
+    position, force = 100.0, 400.0
+    path = _preset_file(tmp_path, preset)
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path), "rayleigh_alpha": 12.0, "static_start": False},
+                  {"position": position, "speed": 0.0})
+        fmu.set(contact_force=force)
+        h = preset.simulation.time_step
+        for n in range(8000):
+            fmu.do_step(n * h, h)
+        height, slack = fmu.get_reals(["wire_height"])[0], None
+    model = CatenaryModel(preset.catenary)
+    bl = model.bilinear
+    x, lam, _ = newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
+                                 1.0, position, lambda z: (force, 0.0))
+    expected = model.static_height(position)[0] + model.wire_displacement(x, position)[0]
+    assert np.count_nonzero(lam) > 0          # the force is large enough to slacken droppers
+    assert height == pytest.approx(expected, abs=2e-5)
+
+
+def test_catenary_fmu_static_start_matches_core(fmus, tmp_path):
+    preset = short_line(**{"simulation.start_position": 95.0})
+    path = _preset_file(tmp_path, preset)
+    solver = MonolithicSolver(preset)
+    solver.start()
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 95.0, "speed": 0.0})
+        height = fmu.get_reals(["wire_height"])[0]
+    assert height == pytest.approx(solver.cat_step.wire_height(95.0), abs=1e-12)
+
+
+def _pantograph_free_response(fmus, tmp_path, preset, steps):
+    """Static start pressed to a wire at height 0, then the wire is taken away: free response."""
+    path = _preset_file(tmp_path, preset, "pan.toml")
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatPantograph"], "pan") as fmu:
+        fmu.setup({"preset": str(path)}, {"wire_height": 0.0, "speed": preset.simulation.speed})
+        force0 = fmu.get_reals(["contact_force"])[0]
+        fmu.set(wire_height=100.0, predicted_height=100.0, wire_compliance=0.0)
+        heads = [fmu.get_reals(["head_height"])[0]]
+        for n in range(steps):
+            fmu.do_step(n * h, h)
+            heads.append(fmu.get_reals(["head_height"])[0])
+            assert fmu.get_reals(["contact_force"])[0] == 0.0
+    return force0, np.array(heads)
+
+
+def test_pantograph_fmu_free_response_matches_analytic_solution(fmus, tmp_path):
+    preset = short_line()
+    steps = 2000
+    force0, heads = _pantograph_free_response(fmus, tmp_path, preset, steps)
+    pan = PantographModel(preset.pantograph)
+    load = pan.load(pan.uplift(preset.simulation.speed_kmh))
+    q_free, dq = pan.static_response(load)
+    assert force0 == pytest.approx(preset.pantograph.contact_stiffness * (q_free[0] + dq[0] * force0), rel=1e-9)
+    # exact solution of M q'' + C q' + K q = f from the static state with contact, contact removed
+    n = pan.n
+    a = np.block([[np.zeros((n, n)), np.eye(n)],
+                  [-np.linalg.solve(pan.M, pan.K), -np.linalg.solve(pan.M, pan.C)]])
+    q0 = q_free + dq * force0
+    y0 = np.concatenate([q0 - q_free, np.zeros(n)])
+    h = preset.simulation.time_step
+    t = h * np.arange(steps + 1)
+    exact = np.array([(expm(a * ti) @ y0)[0] + q_free[0] for ti in t[::100]])
+    amplitude = np.abs(heads - q_free[0]).max()
+    assert np.abs(heads[::100] - exact).max() < 2e-3 * amplitude
+
+
+def test_pantograph_natural_frequencies():
+    """Two-mass chain: ω² are the eigenvalues of M⁻¹K, in closed form."""
+    preset = short_line()
+    pan = PantographModel(preset.pantograph)
+    (m1, m2), (k1, k2) = preset.pantograph.masses, preset.pantograph.stiffnesses
+    b = (k1 + k2) / m2 + k1 / m1
+    c = k1 * k2 / (m1 * m2)
+    w2 = np.array([(b - np.sqrt(b * b - 4 * c)) / 2, (b + np.sqrt(b * b - 4 * c)) / 2])
+    assert pan.natural_frequencies() == pytest.approx(np.sqrt(w2) / (2 * np.pi), rel=1e-12)
+
+
+def test_fmu_state_restore_replays_bit_identically(fmus, tmp_path):
+    preset = short_line(**{"simulation.start_position": 70.0, "pantograph.static_uplift": 250.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
+        cat, pan = FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)})
+        vehicle = Vehicle(70.0, preset.simulation.speed)
+        cat.initialize(70.0, vehicle.speed)
+        pan.initialize(cat.outputs(), (0.0, 0.0), vehicle.speed)
+
+        def advance(n0, count):
+            out = []
+            for n in range(n0, n0 + count):
+                pan.step(n * h, h, cat.outputs(), (0.0, 0.0), vehicle.speed)
+                f = pan.outputs()["contact_force"]
+                cat.step(n * h, h, vehicle.position(n * h), vehicle.speed, f)
+                out.append((f, *cat.outputs().values(), *c.get_reals(["dropper_force_3"])))
+            return out
+
+        advance(0, 100)
+        saved = (cat.get_state(), pan.get_state())
+        first = advance(100, 150)
+        cat.set_state(saved[0])
+        pan.set_state(saved[1])
+        second = advance(100, 150)
+    assert first == second
+
+
+def test_two_instances_of_each_fmu_in_one_process(fmus, tmp_path):
+    results = []
+    presets = [short_line(**{"simulation.speed_kmh": v, "simulation.start_position": 60.0, "simulation.duration": 0.4})
+               for v in (200.0, 300.0)]
+    instances = [FmuInstance(fmus[name], f"{name}-{i}") for i in range(2)
+                 for name in ("PantocatCatenary", "PantocatPantograph")]
+    for inst in instances:
+        inst.__enter__()
+    try:
+        for i, preset in enumerate(presets):
+            path = _preset_file(tmp_path, preset, f"p{i}.toml")
+            cat = FmuCatenary(instances[2 * i], {"preset": str(path)})
+            pan = FmuPantograph(instances[2 * i + 1], {"preset": str(path)})
+            sim = preset.simulation
+            res = cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step)
+            results.append(res.contact_force)
+    finally:
+        for inst in instances:
+            inst.close()
+    for preset, force in zip(presets, results):
+        mono = MonolithicSolver(preset).run().contact_force
+        assert np.abs(force - mono).max() < 1e-6 * mono.max()
+
+
+def test_bad_input_is_refused_with_a_logged_error_and_the_instance_survives(fmus, tmp_path):
+    preset = short_line()
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 50.0, "speed": 0.0})
+        fmu.set(contact_force=120.0)
+        state = fmu.get_state()
+        fmu.set(position=1.0e4)
+        with pytest.raises(FmuError) as err:
+            fmu.do_step(0.0, h)
+        assert err.value.status == 2                                  # fmi2Discard
+        assert any("position" in m and "10000" in m for m in fmu.messages)
+        fmu.set_state(state)                                          # rollback works after a refusal
+        fmu.set(position=50.0)
+
+
+def test_bad_parameter_is_refused(fmus, tmp_path):
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"preset": "no-such-preset"}, {"position": 0.0, "speed": 0.0})
+        assert "no-such-preset" in str(err.value)
+    with FmuInstance(fmus["PantocatPantograph"], "pan") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"masses": "7.2,-1,5.8"}, {"wire_height": 0.0})
+        assert "masses[1]" in str(err.value)
+
+
+FATAL_SLAVE = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+class RaisingSlave(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.y = 0.0
+        self.register_variable(Real("y", causality=Fmi2Causality.output))
+
+    def do_step(self, t, h):
+        raise RuntimeError("boom")
+'''
+
+FATAL_HOST = '''
+import sys
+sys.path.insert(0, {root!r})
+from master.fmu import FmuError, FmuInstance
+with FmuInstance({fmu!r}, "x") as inst:
+    inst.setup({{}})
+    try:
+        inst.do_step(0.0, 0.1)
+    except FmuError as err:
+        print("status", err.status, "fatal", inst.fatal)
+print("closed cleanly")
+'''
+
+
+def test_fatal_slave_is_not_called_again(tmp_path):
+    """A slave that raises is fmi2Fatal: the host stops calling it and the process survives."""
+    script = tmp_path / "raising_slave.py"
+    script.write_text(FATAL_SLAVE)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(tmp_path)],
+                   check=True, capture_output=True, cwd=tmp_path)
+    host = textwrap.dedent(FATAL_HOST.format(root=str(ROOT), fmu=str(tmp_path / "RaisingSlave.fmu")))
+    proc = subprocess.run([sys.executable, "-c", host], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "fatal True" in proc.stdout and "closed cleanly" in proc.stdout
+
+
+@pytest.mark.parametrize("coupling, tolerance", [("gauss-seidel", 1e-6), ("jacobi", None)])
+def test_cosimulation_default_exchange_matches_monolithic(fmus, tmp_path, coupling, tolerance):
+    """The default exchange period (one internal step) with the implicit contact: the mean within
+    0.5 %, σ within 2 %, max within 3 % of the monolithic run (Gauss–Seidel agrees to round-off)."""
+    preset = short_line(spans=6, **{"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
+                                    "simulation.duration": 2.5})
+    path = _preset_file(tmp_path, preset)
+    sim = preset.simulation
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
+        res = cosimulate(FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)}),
+                         Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step, coupling)
+    mono = MonolithicSolver(preset).run().contact_force
+    f = res.contact_force
+    assert f.mean() == pytest.approx(mono.mean(), rel=0.005)
+    assert f.std() == pytest.approx(mono.std(), rel=0.02)
+    assert f.max() == pytest.approx(mono.max(), rel=0.03)
+    if tolerance:
+        assert np.abs(f - mono).max() < tolerance * mono.max()

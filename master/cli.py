@@ -65,7 +65,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sub.add_parser("presets", help="list the shipped presets")
-    build = sub.add_parser("build-fmus", help="build the catenary and pantograph FMUs")
+    ssp = sub.add_parser("export-ssp", help="write an SSP 1.0 file with the three FMUs, connected and parametrized")
+    ssp.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
+    ssp.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
+    ssp.add_argument("--speed", type=float, help="train speed, km/h")
+    ssp.add_argument("--duration", type=float, help="simulated time, s")
+    ssp.add_argument("--time-step", type=float, help="integration time step and exchange period, s")
+    ssp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a preset parameter")
+    ssp.add_argument("--out", type=Path, default=Path("pantocat.ssp"), help="SSP file (default: pantocat.ssp)")
+    build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs")
     build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")
     build.add_argument("--force", action="store_true", help="rebuild even when up to date")
     return parser
@@ -133,6 +141,21 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_ssp(args: argparse.Namespace) -> int:
+    from master.ssp import export_ssp
+    preset = _resolve_preset(args)
+    # the FMUs read the preset from a file: a shipped name when unchanged, else the resolved TOML
+    ref = args.preset
+    from models.presets import load_preset
+    if preset != load_preset(args.preset) or Path(args.preset).suffix == ".toml":
+        toml = args.out.with_suffix(".preset.toml").resolve()
+        toml.write_text(preset.to_toml(), encoding="utf-8")
+        ref = str(toml)
+    path = export_ssp(ref, preset, args.out)
+    print(f"{path} (preset {ref}; run it with a fixed step of {preset.simulation.time_step:g} s)")
+    return 0
+
+
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
@@ -171,7 +194,9 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         args = build_parser().parse_args(argv)
-        return {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus}[args.command](args)
+        commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
+                    "export-ssp": cmd_export_ssp}
+        return commands[args.command](args)
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE

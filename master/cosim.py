@@ -118,9 +118,11 @@ class CoSimResult:
 
 def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehicle, duration: float,
                exchange_period: float, coupling: str = "gauss-seidel", iterations: int = 0,
-               explicit: bool = False, progress: Callable[[int, int], None] | None = None) -> CoSimResult:
+               explicit: bool = False, extrapolate: bool = True,
+               progress: Callable[[int, int], None] | None = None) -> CoSimResult:
     """Run the co-simulation for ``duration`` s; ``explicit`` hides the catenary's compliance from
-    the pantograph (plain explicit coupling, for comparison)."""
+    the pantograph (plain explicit coupling, for comparison); ``extrapolate=False`` gives the
+    Jacobi catenary the force of t_n as it is (as fixed-step importers such as libcosim do)."""
     if coupling not in COUPLINGS:
         raise ValueError(f"coupling = {coupling!r}: choose from {', '.join(COUPLINGS)}")
     if not exchange_period > 0:
@@ -157,7 +159,7 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
                 catenary.step(t, h, vehicle.position(t), vehicle.speed, force)
             else:
                 f0, f1 = force_hist
-                force = f1 if np.isnan(f0) else 2 * f1 - f0
+                force = f1 if (np.isnan(f0) or not extrapolate) else 2 * f1 - f0
                 catenary.step(t, h, vehicle.position(t), vehicle.speed, max(force, 0.0))
                 pantograph.step(t, h, wire_inputs(wire), vehicle.base(t), vehicle.speed)
             new_wire = dict(catenary.outputs())

@@ -20,7 +20,8 @@ from xml.etree import ElementTree
 
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py",
-               "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py"}
+               "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py",
+               "PantocatVehicle": ROOT / "fmus" / "vehicle" / "vehicle_fmu.py"}
 DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
 
 

@@ -1,7 +1,7 @@
 """FMI 2.0 co-simulation FMU of the catenary (pythonfmu wrapper of models.slaves.CatenarySlave).
 
 Parameters name a preset (or a TOML file), the dropper model and the main overrides (0, or -1 for
-damping, keeps the preset's value). Inputs: pantograph position and speed along the line, contact
+damping and start_position, keeps the preset's value or the position input). Inputs: pantograph position and speed along the line, contact
 force. Outputs: contact wire height and velocity at the pantograph, the affine model of the next
 step's height (predicted_height, compliance), and monitors. Every dropper's force goes to
 ``results_folder/catenary_fields.npz`` at terminate. Failures are logged and refused through the
@@ -30,6 +30,7 @@ class PantocatCatenary(Fmi2Slave):
         self.spring_stiffness = 0.0
         self.rayleigh_alpha = -1.0
         self.rayleigh_beta = -1.0
+        self.start_position = -1.0
         self.monitor_span = 3
         self.static_start = True
         self.results_folder = ""
@@ -50,7 +51,7 @@ class PantocatCatenary(Fmi2Slave):
         for name in ("preset", "dropper_model", "results_folder"):
             self.register_variable(String(name, **par))
         for name in ("time_step", "contact_wire_tension", "messenger_wire_tension", "spring_stiffness",
-                     "rayleigh_alpha", "rayleigh_beta"):
+                     "rayleigh_alpha", "rayleigh_beta", "start_position"):
             self.register_variable(Real(name, **par))
         self.register_variable(Integer("monitor_span", **par))
         self.register_variable(Boolean("static_start", **par))
@@ -96,10 +97,13 @@ class PantocatCatenary(Fmi2Slave):
             for name in ("rayleigh_alpha", "rayleigh_beta"):
                 if getattr(self, name) >= 0.0:
                     changes[f"catenary.damping.{name}"] = getattr(self, name)
-            changes["simulation.start_position"] = self.position
+            # start position: the parameter if set (importers that apply only parameters before
+            # initialization), else the position input
+            start = self.start_position if self.start_position >= 0.0 else self.position
+            changes["simulation.start_position"] = start
             preset = load_preset(self.preset).replace(**changes)
             self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
-            self._slave.initialize(self.position, self.speed, bool(self.static_start))
+            self._slave.initialize(start, self.speed, bool(self.static_start))
             self.contact_force = self._slave.force
             self._publish()
         except Exception as err:   # refuse, never raise into the FMI layer

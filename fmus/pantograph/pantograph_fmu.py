@@ -3,14 +3,15 @@ models.slaves.PantographSlave). The penalty contact spring lives here and is int
 
 Parameters: a preset (or TOML file) for the pantograph, optional comma-separated ``masses``,
 ``stiffnesses``, ``dampings`` and ``aero_coefficients`` lists, ``static_uplift`` and
-``contact_stiffness`` (0, or -1 for the uplift, keeps the preset's), ``time_step``. Inputs: wire
+``contact_stiffness`` (0, or -1 for the uplift, keeps the preset's), ``time_step``, and the wire
+height to start against (``start_wire_height`` when ``use_start_wire_height``, else the input). Inputs: wire
 height, velocity, predicted height and compliance from the catenary, car-roof motion, train speed.
 Outputs: contact force and head height. Failures are logged and refused, never raised.
 """
 import pickle
 import traceback
 
-from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
 
 
@@ -32,6 +33,8 @@ class PantocatPantograph(Fmi2Slave):
         self.static_uplift = -1.0
         self.contact_stiffness = 0.0
         self.time_step = 0.0
+        self.use_start_wire_height = False
+        self.start_wire_height = 0.0
         self.wire_height = 0.0
         self.wire_velocity = 0.0
         self.predicted_height = 0.0
@@ -46,8 +49,9 @@ class PantocatPantograph(Fmi2Slave):
         par = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
         for name in ("preset", "masses", "stiffnesses", "dampings", "aero_coefficients"):
             self.register_variable(String(name, **par))
-        for name in ("static_uplift", "contact_stiffness", "time_step"):
+        for name in ("static_uplift", "contact_stiffness", "time_step", "start_wire_height"):
             self.register_variable(Real(name, **par))
+        self.register_variable(Boolean("use_start_wire_height", **par))
         for name in ("wire_height", "wire_velocity", "predicted_height", "wire_compliance",
                      "base_displacement", "base_velocity", "speed"):
             self.register_variable(Real(name, causality=Fmi2Causality.input))
@@ -77,7 +81,8 @@ class PantocatPantograph(Fmi2Slave):
             preset = load_preset(self.preset).replace(**changes)
             sim = preset.simulation
             self._slave = PantographSlave(preset.pantograph, sim.time_step, sim.rho_inf)
-            self._slave.start(self.wire_height, self.speed, self.base_displacement, self.base_velocity)
+            wire = self.start_wire_height if self.use_start_wire_height else self.wire_height
+            self._slave.start(wire, self.speed, self.base_displacement, self.base_velocity)
             self.contact_force, self.head_height = self._slave.force, self._slave.head_height
         except Exception as err:
             self._fail(f"pantograph initialization failed: {err}")

@@ -1,0 +1,109 @@
+"""SSP 1.0 export: the catenary, pantograph and vehicle FMUs with their connections and parameter
+bindings, for FMI importers that run SSP files (libcosim, ecos, ...).
+
+The pantograph's position comes from the vehicle FMU; the catenary's speed input and the
+pantograph's speed input are bound to the run's constant speed. Start values of the inputs that
+initialization reads (the catenary's position and speed, the pantograph's wire height) are bound
+too (the catenary's position, speed and contact force, the pantograph's wire inputs), from the
+static equilibrium computed here, so that an importer that does not propagate connections during
+initialization still starts consistently.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from master.fmu import DEFAULT_BUILD_DIR, build_fmus
+from models.presets import Preset
+from models.slaves import CatenarySlave
+
+CONNECTIONS = [
+    ("vehicle", "position", "catenary", "position"),
+    ("vehicle", "base_displacement", "pantograph", "base_displacement"),
+    ("vehicle", "base_velocity", "pantograph", "base_velocity"),
+    ("catenary", "wire_height", "pantograph", "wire_height"),
+    ("catenary", "wire_velocity", "pantograph", "wire_velocity"),
+    ("catenary", "predicted_height", "pantograph", "predicted_height"),
+    ("catenary", "compliance", "pantograph", "wire_compliance"),
+    ("pantograph", "contact_force", "catenary", "contact_force"),
+]
+CONNECTORS = {
+    "vehicle": [("position", "output"), ("base_displacement", "output"), ("base_velocity", "output")],
+    "catenary": [("position", "input"), ("speed", "input"), ("contact_force", "input"), ("wire_height", "output"),
+                 ("wire_velocity", "output"), ("predicted_height", "output"), ("compliance", "output")],
+    "pantograph": [("wire_height", "input"), ("wire_velocity", "input"), ("predicted_height", "input"),
+                   ("wire_compliance", "input"), ("base_displacement", "input"), ("base_velocity", "input"),
+                   ("speed", "input"), ("contact_force", "output"), ("head_height", "output")],
+}
+SOURCES = {"vehicle": "PantocatVehicle", "catenary": "PantocatCatenary", "pantograph": "PantocatPantograph"}
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return f"<ssv:Boolean value={quoteattr(str(v).lower())}/>"
+    if isinstance(v, int):
+        return f"<ssv:Integer value={quoteattr(str(v))}/>"
+    if isinstance(v, float):
+        return f"<ssv:Real value={quoteattr(repr(v))}/>"
+    return f"<ssv:String value={quoteattr(str(v))}/>"
+
+
+def system_structure(preset_ref: str, preset: Preset) -> str:
+    """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``)."""
+    sim = preset.simulation
+    cat = CatenarySlave(preset)
+    force0 = cat.initialize(sim.start_position, sim.speed)
+    params = {
+        "vehicle": {"start_position": float(sim.start_position), "speed": float(sim.speed)},
+        "catenary": {"preset": preset_ref, "dropper_model": sim.dropper_model,
+                     "time_step": float(sim.time_step), "start_position": float(sim.start_position),
+                     "position": float(sim.start_position),
+                     "speed": float(sim.speed), "contact_force": float(force0)},
+        "pantograph": {"preset": preset_ref, "time_step": float(sim.time_step), "speed": float(sim.speed),
+                       "use_start_wire_height": True, "start_wire_height": float(cat.wire_height),
+                       "wire_height": float(cat.wire_height), "wire_velocity": 0.0,
+                       "predicted_height": float(cat.predicted_height), "wire_compliance": float(cat.compliance)},
+    }
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+             'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+             'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+             'version="1.0" name="pantocat">',
+             '  <ssd:System name="pantocat">', '    <ssd:Elements>']
+    for comp, fmu in SOURCES.items():
+        lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" type="application/x-fmu-sharedlibrary">')
+        lines.append("        <ssd:Connectors>")
+        for name, kind in CONNECTORS[comp]:
+            lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
+        lines.append("        </ssd:Connectors>")
+        lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")
+        lines.append(f'          <ssv:ParameterSet version="1.0" name="{comp}-parameters"><ssv:Parameters>')
+        for name, value in params[comp].items():
+            lines.append(f'            <ssv:Parameter name="{name}">{_value(value)}</ssv:Parameter>')
+        lines.append("          </ssv:Parameters></ssv:ParameterSet>")
+        lines.append("        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>")
+        lines.append("      </ssd:Component>")
+    lines.append("    </ssd:Elements>")
+    lines.append("    <ssd:Connections>")
+    for a, av, b, bv in CONNECTIONS:
+        lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" endElement="{b}" endConnector="{bv}"/>')
+    lines.append("    </ssd:Connections>")
+    lines.append("  </ssd:System>")
+    lines.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{preset.duration!r}"/>')
+    lines.append("</ssd:SystemStructureDescription>")
+    return "\n".join(lines) + "\n"
+
+
+def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
+    """Write ``out`` (.ssp): SystemStructure.ssd plus resources/*.fmu."""
+    fmus = build_fmus(build_dir)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset))
+        for fmu in SOURCES.values():
+            z.write(fmus[fmu], f"resources/{fmu}.fmu")
+    tmp.replace(out)
+    return out

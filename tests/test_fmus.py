@@ -264,3 +264,24 @@ def test_cosimulation_default_exchange_matches_monolithic(fmus, tmp_path, coupli
     assert f.max() == pytest.approx(mono.max(), rel=0.03)
     if tolerance:
         assert np.abs(f - mono).max() < tolerance * mono.max()
+
+
+def test_serialized_state_restores_the_catenary(fmus, tmp_path):
+    preset = short_line(**{"simulation.start_position": 70.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 70.0, "speed": 20.0})
+        fmu.set(contact_force=150.0)
+        for n in range(20):
+            fmu.set(position=70.0 + 20.0 * n * h)
+            fmu.do_step(n * h, h)
+        blob = fmu.slave.serializeFMUstate(fmu.get_state())
+        assert isinstance(blob, bytes) and len(blob) > 1000
+        before = fmu.get_reals(["wire_height", "predicted_height"])
+        for n in range(20, 40):
+            fmu.set(position=70.0 + 20.0 * n * h)
+            fmu.do_step(n * h, h)
+        assert fmu.get_reals(["wire_height"]) != before[:1]
+        fmu.set_state(fmu.slave.deSerializeFMUstate(blob))
+        assert fmu.get_reals(["wire_height", "predicted_height"]) == before

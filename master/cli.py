@@ -41,17 +41,22 @@ def _parse_value(text: str) -> object:
         return text
 
 
+def _add_case_options(parser: argparse.ArgumentParser) -> None:
+    """The options that pick and change the simulated case (shared by run and export-ssp)."""
+    parser.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
+    parser.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
+    parser.add_argument("--speed", type=float, help="train speed, km/h")
+    parser.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
+    parser.add_argument("--time-step", type=float, help="integration time step, s")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m master", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="run one simulation and write its results folder")
-    run.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
-    run.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
-    run.add_argument("--speed", type=float, help="train speed, km/h")
-    run.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
-    run.add_argument("--time-step", type=float, help="integration time step, s")
-    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                     help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
+    _add_case_options(run)
     run.add_argument("--monolithic", action="store_true",
                      help="use the monolithic reference solver (catenary and pantograph in one process) "
                           "instead of the FMU co-simulation")
@@ -66,12 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     sub.add_parser("presets", help="list the shipped presets")
     ssp = sub.add_parser("export-ssp", help="write an SSP 1.0 file with the three FMUs, connected and parametrized")
-    ssp.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
-    ssp.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
-    ssp.add_argument("--speed", type=float, help="train speed, km/h")
-    ssp.add_argument("--duration", type=float, help="simulated time, s")
-    ssp.add_argument("--time-step", type=float, help="integration time step and exchange period, s")
-    ssp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a preset parameter")
+    _add_case_options(ssp)
     ssp.add_argument("--out", type=Path, default=Path("pantocat.ssp"), help="SSP file (default: pantocat.ssp)")
     build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs")
     build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py",
                "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py",
                "PantocatVehicle": ROOT / "fmus" / "vehicle" / "vehicle_fmu.py"}
+FMU_COMMON = ROOT / "fmus" / "fmu_state.py"     # bundled with the catenary and pantograph FMUs
 DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
 
 
@@ -37,7 +38,7 @@ class FmuError(RuntimeError):
 
 def _sources() -> list[Path]:
     files = [p for p in (ROOT / "models").rglob("*") if p.suffix in (".py", ".toml")]
-    return files + list(FMU_SOURCES.values())
+    return files + list(FMU_SOURCES.values()) + [FMU_COMMON]
 
 
 def fmus_up_to_date(build_dir: Path = DEFAULT_BUILD_DIR) -> bool:
@@ -56,12 +57,14 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
         if not script.exists():
             raise FileNotFoundError(f"FMU source {script} is missing: build from a checkout of the repository")
     build_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(FMU_COMMON.parent),
+                                                       os.environ.get("PYTHONPATH", "")]))
     for name, script in FMU_SOURCES.items():
         with tempfile.TemporaryDirectory() as tmp:
             staging = Path(tmp) / "models"
             shutil.copytree(ROOT / "models", staging, ignore=shutil.ignore_patterns("__pycache__"))
-            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging),
+            extra = [str(FMU_COMMON)] if "from fmu_state import" in script.read_text() else []
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging), *extra,
                    "-d", tmp, "--handle-state", "--serialize-state"]
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
             built = Path(tmp) / f"{name}.fmu"

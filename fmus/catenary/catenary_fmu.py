@@ -7,16 +7,16 @@ step's height (predicted_height, compliance), and monitors. Every dropper's forc
 ``results_folder/catenary_fields.npz`` at terminate. Failures are logged and refused through the
 FMI status (do_step returns fmi2Discard), never raised.
 """
-import pickle
-import traceback
-
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmu_state import SlaveStateMixin
 
 N_MONITORED = 9
 
 
-class PantocatCatenary(Fmi2Slave):
+class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
+    error_status = Fmi2Status.error
     author = "pantocat"
     description = "FEM catenary (rod, beam or spring droppers) of the pantocat simulator"
 
@@ -65,11 +65,6 @@ class PantocatCatenary(Fmi2Slave):
             self.register_variable(Real(f"dropper_force_{i + 1}", **out))
 
     # ---- helpers --------------------------------------------------------------------------------
-    def _fail(self, message):
-        self._failed = message
-        self.log(message, Fmi2Status.error)
-        return False
-
     def _publish(self):
         s = self._slave
         self.wire_height, self.wire_velocity = s.wire_height, s.wire_velocity
@@ -127,25 +122,3 @@ class PantocatCatenary(Fmi2Slave):
             self.log(f"could not write the catenary fields: {err}", Fmi2Status.error)
 
     # ---- FMU state ------------------------------------------------------------------------------
-    def _get_fmu_state(self):
-        state = super()._get_fmu_state()
-        state["_slave_state"] = self._slave.get_state() if self._slave is not None else None
-        return state
-
-    def _set_fmu_state(self, state):
-        state = dict(state)
-        slave_state = state.pop("_slave_state", None)
-        super()._set_fmu_state(state)
-        if slave_state is not None and self._slave is not None:
-            try:
-                self._slave.set_state(slave_state)
-            except Exception:
-                self.log("could not restore the catenary state:\n" + traceback.format_exc(), Fmi2Status.error)
-
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        return pickle.loads(state)

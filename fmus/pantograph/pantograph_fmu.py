@@ -8,18 +8,18 @@ height to start against (``start_wire_height`` when ``use_start_wire_height``, e
 height, velocity, predicted height and compliance from the catenary, car-roof motion, train speed.
 Outputs: contact force and head height. Failures are logged and refused, never raised.
 """
-import pickle
-import traceback
-
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real, String
 from pythonfmu.enums import Fmi2Status
+
+from fmu_state import SlaveStateMixin
 
 
 def _floats(text):
     return [float(v) for v in text.replace(";", ",").split(",") if v.strip()]
 
 
-class PantocatPantograph(Fmi2Slave):
+class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
+    error_status = Fmi2Status.error
     author = "pantocat"
     description = "Lumped-mass pantograph with penalty contact of the pantocat simulator"
 
@@ -59,11 +59,6 @@ class PantocatPantograph(Fmi2Slave):
         self.register_variable(Real("contact_force", **out))
         self.register_variable(Real("head_height", **out))
 
-    def _fail(self, message):
-        self._failed = message
-        self.log(message, Fmi2Status.error)
-        return False
-
     def exit_initialization_mode(self):
         try:
             from models.presets import load_preset
@@ -97,26 +92,3 @@ class PantocatPantograph(Fmi2Slave):
             return True
         except Exception as err:
             return self._fail(f"pantograph step at t = {current_time} s failed: {err}")
-
-    def _get_fmu_state(self):
-        state = super()._get_fmu_state()
-        state["_slave_state"] = self._slave.get_state() if self._slave is not None else None
-        return state
-
-    def _set_fmu_state(self, state):
-        state = dict(state)
-        slave_state = state.pop("_slave_state", None)
-        super()._set_fmu_state(state)
-        if slave_state is not None and self._slave is not None:
-            try:
-                self._slave.set_state(slave_state)
-            except Exception:
-                self.log("could not restore the pantograph state:\n" + traceback.format_exc(), Fmi2Status.error)
-
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        return pickle.loads(state)

@@ -1,11 +1,28 @@
-"""Statistics of a run: contact force filtered to 0–20 Hz over an analysis section, uplift, droppers."""
+"""Statistics of a run, from its arrays or its results folder.
+
+Contact force: low-pass filtered to 0–20 Hz (Butterworth, order 4, zero phase) before statistics;
+mean, σ, Fm ± 3σ, actual max and min over an *analysis section*; contact loss as the percentage of
+samples without contact in the unfiltered force there. Default section: the travelled part of the
+line without two spans at each end (one span on lines of fewer than six spans), where the pinned
+wire ends disturb the result. Uplift at a support: the largest rise of the contact wire at the
+registration point above its static position. Droppers: static force, mean, max, min and range of
+the dynamic force, and the time spent slack, over the whole run.
+"""
 from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 CUTOFF_HZ = 20.0
 FILTER_ORDER = 4
+#: a dropper counts as slack while its force is below this fraction of its static force
+SLACK_FRACTION = 1e-6
 
 
 def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -> np.ndarray:
@@ -19,8 +36,7 @@ def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -
 
 
 def default_section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float]:
-    """Analysis section: the travelled part of the line without two spans at each line end (one on
-    lines of fewer than six spans), where the pinned wire ends disturb the result."""
+    """The default analysis section (see the module docstring), m."""
     margin = (2 if n_spans >= 6 else 1) * span_length
     low = max(start, margin)
     high = min(end, n_spans * span_length - margin)
@@ -31,12 +47,94 @@ def default_section(span_length: float, n_spans: int, start: float, end: float) 
 
 def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray,
                        section: tuple[float, float]) -> dict[str, float]:
-    """Mean, σ, Fm ± 3σ, max and min of the 0–20 Hz contact force within ``section`` (m), and the
-    percentage of samples without contact in the unfiltered force there."""
+    """Statistics of the 0–20 Hz contact force within ``section`` (m) (see the module docstring)."""
     filtered = lowpass(force, float(time[1] - time[0]))
     sel = (position >= section[0]) & (position <= section[1])
+    if not sel.any():
+        raise ValueError(f"the pantograph never runs within the analysis section {section} m")
     f = filtered[sel]
     mean, std = float(f.mean()), float(f.std())
     return {"mean": mean, "std": std, "stat_max": mean + 3 * std, "stat_min": mean - 3 * std,
             "max": float(f.max()), "min": float(f.min()),
             "loss_pct": float(100.0 * np.mean(force[sel] <= 0.0))}
+
+
+def span_statistics(time, position, force, span_length: float, n_spans: int) -> list[dict[str, Any]]:
+    """Mean, σ, max and min of the 0–20 Hz contact force in every span the pantograph crossed whole."""
+    filtered = lowpass(force, float(time[1] - time[0]))
+    out = []
+    for s in range(n_spans):
+        lo, hi = s * span_length, (s + 1) * span_length
+        if position[0] > lo or position[-1] < hi:
+            continue
+        f = filtered[(position >= lo) & (position < hi)]
+        out.append({"span": s + 1, "mean": float(f.mean()), "std": float(f.std()),
+                    "max": float(f.max()), "min": float(f.min())})
+    return out
+
+
+def dropper_statistics(time: np.ndarray, forces: np.ndarray, static: np.ndarray) -> list[dict[str, float]]:
+    """Per dropper (columns of ``forces``): static force, mean, max, min, range, slack time (s)."""
+    dt = float(time[1] - time[0])
+    slack = forces <= SLACK_FRACTION * static[None, :]
+    return [{"static_force": float(static[j]), "mean": float(forces[:, j].mean()),
+             "max": float(forces[:, j].max()), "min": float(forces[:, j].min()),
+             "range": float(forces[:, j].max() - forces[:, j].min()),
+             "slack_time": float(slack[:, j].sum() * dt)} for j in range(forces.shape[1])]
+
+
+def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[float, float]
+                   ) -> tuple[list[dict[str, float]], float]:
+    """Per registration point its largest uplift (m), and the largest within ``section``."""
+    per_support = [{"x": float(x), "uplift_max": float(uplift[:, i].max())} for i, x in enumerate(support_x)]
+    inside = (support_x >= section[0]) & (support_x <= section[1])
+    return per_support, float(uplift[:, inside].max()) if inside.any() else float("nan")
+
+
+@dataclass
+class ResultsFolder:
+    """A results folder read back: the arrays of timeseries.npz, the resolved inputs, the summary."""
+
+    path: Path
+    series: dict[str, np.ndarray]
+    inputs: dict[str, Any]
+    summary: dict[str, Any]
+
+    @classmethod
+    def load(cls, path: str | Path) -> "ResultsFolder":
+        path = Path(path)
+        for name in ("timeseries.npz", "inputs.toml", "summary.json"):
+            if not (path / name).is_file():
+                raise FileNotFoundError(f"{path} is not a results folder: {name} is missing")
+        with np.load(path / "timeseries.npz") as data:
+            series = {k: data[k] for k in data.files}
+        inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
+        summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+        return cls(path, series, inputs, summary)
+
+    @property
+    def span_length(self) -> float:
+        return float(self.inputs["catenary"]["line"]["span_length"])
+
+    @property
+    def n_spans(self) -> int:
+        return int(self.inputs["catenary"]["line"]["n_spans"])
+
+
+def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
+            section: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Every statistic of a run from its series (the keys of timeseries.npz)."""
+    t, x, f = series["time"], series["position"], series["contact_force"]
+    if section is None:
+        section = default_section(span_length, n_spans, float(x[0]), float(x[-1]))
+    per_support, uplift_max = support_uplift(series["support_x"], series["support_uplift"], section)
+    droppers = dropper_statistics(t, series["dropper_force"], series["dropper_static_force"])
+    for j, d in enumerate(droppers):
+        d.update(span=int(series["dropper_span"][j]), index=int(series["dropper_index"][j]),
+                 x=float(series["dropper_x"][j]))
+    return {"analysis_section_m": [float(section[0]), float(section[1])],
+            "contact_force": contact_statistics(t, x, f, section),
+            "uplift_at_support_max": uplift_max,
+            "supports": per_support,
+            "spans": span_statistics(t, x, f, span_length, n_spans),
+            "droppers": droppers}

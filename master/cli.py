@@ -23,6 +23,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def _section(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected START:END in m, got {text!r}") from None
+    if not hi > lo:
+        raise argparse.ArgumentTypeError(f"END must exceed START, got {text!r}")
+    return lo, hi
+
+
 def _parse_set(items: list[str]) -> dict[str, object]:
     out: dict[str, object] = {}
     for item in items:
@@ -68,7 +78,18 @@ def build_parser() -> argparse.ArgumentParser:
                      help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
     run.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
     run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
+    run.add_argument("--section", type=_section, metavar="START:END",
+                     help="analysis section in m (default: the travelled line without two spans at each end)")
+    run.add_argument("--report", action="store_true", help="also write report.html with figures into the results folder")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    val = sub.add_parser("validate", help="validate the model against a standard (en50318)")
+    val.add_argument("standard", choices=("en50318",), help="the standard")
+    val.add_argument("--monolithic", action="store_true", help="use the monolithic solver instead of the FMUs")
+    val.add_argument("--out", type=Path, default=Path("results") / "en50318", help="output folder (default: results/en50318)")
+    val.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
+    rep = sub.add_parser("report", help="write an HTML report with figures for a results folder")
+    rep.add_argument("folder", type=Path, help="results folder written by run")
+    rep.add_argument("--span", type=int, default=3, help="span whose dropper forces are plotted (default: 3)")
     sub.add_parser("presets", help="list the shipped presets")
     ssp = sub.add_parser("export-ssp", help="write an SSP 1.0 file with the three FMUs, connected and parametrized")
     _add_case_options(ssp)
@@ -120,24 +141,64 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
     progress = _progress(args.quiet)
-    if args.monolithic:
-        from models.monolithic import MonolithicSolver
-        result = MonolithicSolver(preset).run(progress=progress)
-        solver = {"solver": "monolithic"}
-    else:
-        from master.fmu import DEFAULT_BUILD_DIR
-        from master.run import check_exchange_period, run_fmus
-        h = check_exchange_period(preset, args.exchange_period)
-        result = run_fmus(preset, h, args.coupling, args.iterations, build_dir=args.build_dir or DEFAULT_BUILD_DIR,
-                          progress=progress)
-        solver = {"solver": "co-simulation (FMUs)", "coupling": args.coupling, "exchange_period_s": h,
-                  "iterations": args.iterations}
+    result, solver = _simulate(preset, args, progress)
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
     inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
               "duration_s": preset.duration, "time_step_s": sim.time_step, **solver}
-    summary = write_results(result, out, inputs)
+    summary = write_results(result, out, inputs, args.section)
+    if args.report:
+        from master.report import write_report
+        write_report(out)
     if not args.quiet:
         print(format_summary(summary, out))
+    return 0
+
+
+def _simulate(preset, args: argparse.Namespace, progress=None):
+    """Run ``preset`` with the solver the options choose; returns (RunResult, solver description)."""
+    if args.monolithic:
+        from models.monolithic import MonolithicSolver
+        return MonolithicSolver(preset).run(progress=progress), {"solver": "monolithic"}
+    from master.fmu import DEFAULT_BUILD_DIR
+    from master.run import check_exchange_period, run_fmus
+    h = check_exchange_period(preset, getattr(args, "exchange_period", None))
+    coupling = getattr(args, "coupling", "gauss-seidel")
+    iterations = getattr(args, "iterations", 0)
+    result = run_fmus(preset, h, coupling, iterations, build_dir=args.build_dir or DEFAULT_BUILD_DIR,
+                      progress=progress)
+    return result, {"solver": "co-simulation (FMUs)", "coupling": coupling, "exchange_period_s": h,
+                    "iterations": iterations}
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    import json
+    from master import en50318
+    from master.report import write_report, write_validation_report
+    from master.results import write_results
+    from models.presets import load_preset
+    results = {}
+    for speed in en50318.SPEEDS:
+        preset = load_preset(en50318.PRESET).replace(**{"simulation.speed_kmh": float(speed)})
+        result, solver = _simulate(preset, args, _progress(False))
+        folder = args.out / str(speed)
+        summary = write_results(result, folder, {"preset": preset.name, "dropper_model": preset.simulation.dropper_model,
+                                                 "speed_kmh": float(speed), "duration_s": preset.duration, **solver})
+        rows = en50318.check(summary, speed)
+        write_report(folder, title=f"EN 50318 reference model at {speed} km/h")
+        results[speed] = {"rows": rows, "summary": summary}
+        print(en50318.format_table(speed, rows))
+    passed = all(r["pass"] for item in results.values() for r in item["rows"])
+    (args.out / "validation.json").write_text(json.dumps(
+        {"standard": "EN 50318:2002", "preset": en50318.PRESET, "passed": passed,
+         "speeds": {str(k): v["rows"] for k, v in results.items()}}, indent=2) + "\n", encoding="utf-8")
+    report = write_validation_report(args.out, results)
+    print(f"{'all quantities within their ranges' if passed else 'SOME QUANTITIES OUTSIDE THEIR RANGES'}; report: {report}")
+    return 0 if passed else 1
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from master.report import write_report
+    print(write_report(args.folder, span=args.span))
     return 0
 
 
@@ -168,7 +229,7 @@ def format_summary(summary: dict, out: Path) -> str:
     inp = summary["inputs"]
     t = summary["timing"]
     lo, hi = summary["analysis_section_m"]
-    slack = sum(1 for d in summary["droppers"] if d["min"] <= 0.0)
+    slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
     lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
              f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
              + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)" if 'coupling' in inp else ")"),
@@ -195,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
-                    "export-ssp": cmd_export_ssp}
+                    "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report}
         return commands[args.command](args)
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)

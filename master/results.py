@@ -20,45 +20,42 @@ from typing import Any
 
 import numpy as np
 
-from master.analysis import contact_statistics, default_section, lowpass
+from master.analysis import analyze, lowpass
 from models.monolithic import RunResult
 
-SUMMARY_VERSION = 1
+SUMMARY_VERSION = 2
 
 
-def analysis_section(result: RunResult) -> tuple[float, float]:
-    line = result.preset.catenary.line
-    return default_section(line.span_length, line.n_spans, float(result.position[0]), float(result.position[-1]))
+def _series(result: RunResult) -> dict[str, np.ndarray]:
+    """The arrays written to timeseries.npz (dropper spans and indices 1-based)."""
+    return dict(time=result.time, position=result.position, contact_force=result.contact_force,
+                head_height=result.head_height, wire_height=result.wire_height,
+                dropper_force=result.dropper_force, dropper_x=result.dropper_x,
+                dropper_span=result.dropper_span + 1, dropper_index=result.dropper_index + 1,
+                dropper_static_force=result.dropper_static_force, support_x=result.support_x,
+                support_uplift=result.support_uplift, support_force=result.support_force,
+                slack_droppers=result.slack_droppers, pantograph=result.pantograph)
 
 
-def summarize(result: RunResult, inputs: dict[str, Any] | None = None) -> dict[str, Any]:
+def summarize(result: RunResult, inputs: dict[str, Any] | None = None,
+              section: tuple[float, float] | None = None) -> dict[str, Any]:
     """The summary.json content of a run."""
-    section = analysis_section(result)
-    stats = contact_statistics(result.time, result.position, result.contact_force, section)
-    in_section = (result.support_x >= section[0]) & (result.support_x <= section[1])
-    uplift = float(result.support_uplift[:, in_section].max()) if in_section.any() else float("nan")
-    droppers = []
-    for j in range(result.dropper_x.size):
-        f = result.dropper_force[:, j]
-        droppers.append({"span": int(result.dropper_span[j]) + 1, "index": int(result.dropper_index[j]) + 1,
-                         "x": float(result.dropper_x[j]), "static_force": float(result.dropper_static_force[j]),
-                         "mean": float(f.mean()), "max": float(f.max()), "min": float(f.min())})
+    line = result.preset.catenary.line
+    stats = analyze(_series(result), line.span_length, line.n_spans, section)
     sim = result.simulated_time
     return {"version": SUMMARY_VERSION,
             "inputs": inputs or {"preset": result.preset.name, "dropper_model": result.dropper_model,
                                  "speed_kmh": result.preset.simulation.speed_kmh},
-            "analysis_section_m": list(section),
-            "contact_force": stats,
-            "uplift_at_support_max": uplift,
-            "droppers": droppers,
+            **stats,
             "timing": {"wall_s": result.wall_time, "simulated_s": sim,
                        "real_time_factor": result.wall_time / sim if sim > 0 else float("nan")}}
 
 
-def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = None) -> dict[str, Any]:
+def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = None,
+                  section: tuple[float, float] | None = None) -> dict[str, Any]:
     """Write the results folder ``out`` (replacing an earlier one) and return the summary."""
     out = Path(out)
-    summary = summarize(result, inputs)
+    summary = summarize(result, inputs, section)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
@@ -72,14 +69,7 @@ def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = 
                         "wire_height_m"])
             w.writerows(np.column_stack([result.time, result.position, result.contact_force, filtered,
                                          result.head_height, result.wire_height]).tolist())
-        np.savez_compressed(
-            tmp / "timeseries.npz", time=result.time, position=result.position,
-            contact_force=result.contact_force, head_height=result.head_height, wire_height=result.wire_height,
-            dropper_force=result.dropper_force, dropper_x=result.dropper_x,
-            dropper_span=result.dropper_span + 1, dropper_index=result.dropper_index + 1,
-            dropper_static_force=result.dropper_static_force, support_x=result.support_x,
-            support_uplift=result.support_uplift, support_force=result.support_force,
-            slack_droppers=result.slack_droppers, pantograph=result.pantograph)
+        np.savez_compressed(tmp / "timeseries.npz", **_series(result))
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
             out.rename(old / out.name)

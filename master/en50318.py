@@ -1,0 +1,46 @@
+"""EN 50318:2002 validation of the reference model.
+
+Acceptance ranges (Annex A, as reproduced by Wang et al., IEEE Transactions, Table III, and public
+code reproducing the annex; confidence A in REFERENCE-DATA.md): per speed, each quantity of the
+contact force filtered to 0–20 Hz over the analysis section, the maximum uplift at a support and
+the contact loss. The reference parameters are never adjusted to land inside these ranges.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+#: quantity -> (label, unit, {speed km/h: (low, high)}); uplift in mm
+RANGES: dict[str, tuple[str, str, dict[int, tuple[float, float]]]] = {
+    "mean": ("mean contact force Fm", "N", {250: (110.0, 120.0), 300: (110.0, 120.0)}),
+    "std": ("standard deviation σ", "N", {250: (26.0, 31.0), 300: (32.0, 40.0)}),
+    "stat_max": ("statistical maximum Fm + 3σ", "N", {250: (190.0, 210.0), 300: (210.0, 230.0)}),
+    "stat_min": ("statistical minimum Fm − 3σ", "N", {250: (20.0, 40.0), 300: (-5.0, 20.0)}),
+    "max": ("actual maximum", "N", {250: (175.0, 210.0), 300: (190.0, 225.0)}),
+    "min": ("actual minimum", "N", {250: (50.0, 75.0), 300: (30.0, 55.0)}),
+    "uplift": ("maximum uplift at support", "mm", {250: (48.0, 55.0), 300: (55.0, 65.0)}),
+    "loss_pct": ("percentage of contact loss", "%", {250: (0.0, 0.0), 300: (0.0, 0.0)}),
+}
+SPEEDS = (250, 300)
+PRESET = "en50318-2002"
+
+
+def check(summary: dict[str, Any], speed: int) -> list[dict[str, Any]]:
+    """Each quantity of a run's summary beside its range, with pass/fail."""
+    cf = summary["contact_force"]
+    values = {**cf, "uplift": 1000.0 * summary["uplift_at_support_max"]}
+    rows = []
+    for key, (label, unit, ranges) in RANGES.items():
+        low, high = ranges[speed]
+        value = float(values[key])
+        rows.append({"quantity": key, "label": label, "unit": unit, "value": value, "low": low, "high": high,
+                     "pass": bool(low - 1e-9 <= value <= high + 1e-9)})
+    return rows
+
+
+def format_table(speed: int, rows: list[dict[str, Any]]) -> str:
+    lines = [f"EN 50318:2002 reference model at {speed} km/h",
+             f"  {'quantity':34s} {'value':>9s}   {'range':>17s}  result"]
+    for r in rows:
+        rng = f"{r['low']:g} – {r['high']:g} {r['unit']}"
+        lines.append(f"  {r['label']:34s} {r['value']:9.2f}   {rng:>17s}  {'pass' if r['pass'] else 'FAIL'}")
+    return "\n".join(lines)

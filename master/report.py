@@ -1,0 +1,160 @@
+"""HTML reports with figures (matplotlib, Agg) for a results folder and for the EN 50318 validation.
+
+``write_report(folder)`` writes ``folder/report.html`` and ``folder/figures/*.png``: the contact force
+along the line (raw and 0–20 Hz) with the analysis section, its spectrum, the uplift at the supports,
+the dropper forces of one span over time (like the seed paper's Figures 4 and 7), and the tables.
+"""
+from __future__ import annotations
+
+import html
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from master.analysis import CUTOFF_HZ, ResultsFolder, lowpass
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _table(headers: list[str], rows: list[list[Any]]) -> str:
+    def cell(v):
+        return f"{v:.2f}" if isinstance(v, float) else html.escape(str(v))
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
+    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+STYLE = ("<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+         "table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #bbb;padding:3px 8px;"
+         "text-align:right}th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}"
+         ".fail{color:#b00;font-weight:bold}.pass{color:#070}</style>")
+
+
+def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
+    """Draw the report's figures into ``out``; returns name -> PNG path."""
+    plt = _plt()
+    s, summ = res.series, res.summary
+    out.mkdir(parents=True, exist_ok=True)
+    t, x, f = s["time"], s["position"], s["contact_force"]
+    dt = float(t[1] - t[0])
+    ff = lowpass(f, dt)
+    lo, hi = summ["analysis_section_m"]
+    cf = summ["contact_force"]
+    paths = {}
+
+    fig, ax = plt.subplots(figsize=(11, 4))
+    ax.plot(x, f, lw=0.5, color="0.6", label="raw")
+    ax.plot(x, ff, lw=1.2, color="C0", label=f"0–{CUTOFF_HZ:g} Hz")
+    ax.axvspan(lo, hi, color="C2", alpha=0.08, label="analysis section")
+    ax.axhline(cf["mean"], color="C3", lw=0.8, ls="--", label=f"mean {cf['mean']:.1f} N")
+    for k in range(res.n_spans + 1):
+        ax.axvline(k * res.span_length, color="0.85", lw=0.6, zorder=0)
+    ax.set(xlabel="pantograph position (m)", ylabel="contact force (N)",
+           title="Contact force along the line (vertical lines: supports)")
+    ax.legend(loc="upper right", fontsize=8)
+    paths["contact_force"] = out / "contact_force.png"
+    fig.tight_layout(); fig.savefig(paths["contact_force"], dpi=110); plt.close(fig)
+
+    sel = (x >= lo) & (x <= hi)
+    seg = f[sel] - f[sel].mean()
+    freq = np.fft.rfftfreq(seg.size, dt)
+    amp = 2.0 * np.abs(np.fft.rfft(seg * np.hanning(seg.size))) / np.hanning(seg.size).sum()
+    speed = float(res.inputs["simulation"]["speed_kmh"]) / 3.6
+    fig, ax = plt.subplots(figsize=(11, 3.6))
+    keep = freq <= 60.0
+    ax.plot(freq[keep], amp[keep], lw=0.8)
+    ax.axvline(CUTOFF_HZ, color="C3", ls="--", lw=0.8, label=f"{CUTOFF_HZ:g} Hz filter")
+    ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0, label=f"span passing {speed / res.span_length:.2f} Hz")
+    ax.set(xlabel="frequency (Hz)", ylabel="amplitude (N)", title="Spectrum of the contact force in the analysis section")
+    ax.legend(fontsize=8)
+    paths["spectrum"] = out / "spectrum.png"
+    fig.tight_layout(); fig.savefig(paths["spectrum"], dpi=110); plt.close(fig)
+
+    sx, up = s["support_x"], s["support_uplift"]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    if sx.size:
+        axes[0].bar(sx, 1000 * up.max(axis=0), width=0.4 * res.span_length, color="C1")
+        axes[0].axvspan(lo, hi, color="C2", alpha=0.08)
+        i = int(np.argmax(up.max(axis=0)))
+        axes[1].plot(t, 1000 * up[:, i], lw=0.9)
+        axes[1].set(title=f"Uplift at the support at {sx[i]:.0f} m", xlabel="time (s)", ylabel="uplift (mm)")
+    axes[0].set(title="Maximum uplift at each support", xlabel="support position (m)", ylabel="uplift (mm)")
+    paths["uplift"] = out / "uplift.png"
+    fig.tight_layout(); fig.savefig(paths["uplift"], dpi=110); plt.close(fig)
+
+    mine = np.flatnonzero(s["dropper_span"] == span)
+    fig, ax = plt.subplots(figsize=(11, 4))
+    for j in mine:
+        ax.plot(t, s["dropper_force"][:, j], lw=0.8, label=f"dropper {int(s['dropper_index'][j])} ({s['dropper_x'][j]:.1f} m)")
+    ax.set(xlabel="time (s)", ylabel="dropper force (N)", title=f"Dropper forces in span {span}")
+    if mine.size:
+        ax.legend(fontsize=8, ncol=3)
+    paths["droppers"] = out / "droppers.png"
+    fig.tight_layout(); fig.savefig(paths["droppers"], dpi=110); plt.close(fig)
+    return paths
+
+
+def write_report(folder: str | Path, span: int = 3, title: str | None = None,
+                 extra_html: str = "") -> Path:
+    """Write ``folder/report.html`` (and its figures) for a results folder; returns the path."""
+    res = ResultsFolder.load(folder)
+    span = min(max(1, span), res.n_spans)
+    figs = figures(res, res.path / "figures", span)
+    summ, inp = res.summary, res.summary["inputs"]
+    cf = summ["contact_force"]
+    lo, hi = summ["analysis_section_m"]
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title or res.path.name)}</title>{STYLE}</head><body>",
+             f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
+             f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, {html.escape(str(inp.get('dropper_model')))} droppers, "
+             f"{float(inp.get('speed_kmh', 0)):g} km/h, {summ['timing']['simulated_s']:.2f} s simulated "
+             f"({html.escape(str(inp.get('solver', '')))}), wall time {summ['timing']['wall_s']:.2f} s. "
+             f"Analysis section {lo:.0f}–{hi:.0f} m.</p>", extra_html,
+             "<h2>Contact force (0–20 Hz)</h2>",
+             _table(["mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)", "max (N)", "min (N)", "contact loss (%)"],
+                    [[cf["mean"], cf["std"], cf["stat_max"], cf["stat_min"], cf["max"], cf["min"], cf["loss_pct"]]]),
+             "<img src='figures/contact_force.png' alt='contact force along the line'>",
+             "<img src='figures/spectrum.png' alt='contact force spectrum'>",
+             "<h2>Per span</h2>",
+             _table(["span", "mean (N)", "σ (N)", "max (N)", "min (N)"],
+                    [[d["span"], d["mean"], d["std"], d["max"], d["min"]] for d in summ["spans"]]),
+             "<h2>Uplift at the supports</h2>",
+             f"<p>Maximum within the analysis section: {1000 * summ['uplift_at_support_max']:.1f} mm.</p>",
+             "<img src='figures/uplift.png' alt='uplift at supports'>",
+             f"<h2>Droppers of span {span}</h2>",
+             "<img src='figures/droppers.png' alt='dropper forces'>",
+             _table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)", "slack (s)"],
+                    [[d["span"], d["index"], d["x"], d["static_force"], d["mean"], d["max"], d["min"], d["range"],
+                      d["slack_time"]] for d in summ["droppers"] if d["span"] == span]),
+             "</body></html>"]
+    path = res.path / "report.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path
+
+
+def write_validation_report(out: Path, results: dict[int, dict[str, Any]]) -> Path:
+    """``out/validation.html``: the EN 50318 table per speed with links to each run's report."""
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>EN 50318 validation</title>{STYLE}</head><body>",
+             "<h1>EN 50318:2002 reference model — validation</h1>",
+             "<p>Contact force filtered to 0–20 Hz over the analysis section; ranges of EN 50318:2002 Annex A as "
+             "reproduced in the public literature. The reference parameters are not tuned to pass.</p>"]
+    for speed, item in results.items():
+        rows = item["rows"]
+        ok = all(r["pass"] for r in rows)
+        parts.append(f"<h2>{speed} km/h — <span class='{'pass' if ok else 'fail'}'>{'all pass' if ok else 'FAILS'}</span></h2>")
+        body = "".join(
+            f"<tr><td>{html.escape(r['label'])}</td><td>{r['value']:.2f} {html.escape(r['unit'])}</td>"
+            f"<td>{r['low']:g} – {r['high']:g}</td><td class='{'pass' if r['pass'] else 'fail'}'>{'pass' if r['pass'] else 'FAIL'}</td></tr>"
+            for r in rows)
+        parts.append(f"<table><tr><th>quantity</th><th>value</th><th>range</th><th>result</th></tr>{body}</table>")
+        parts.append(f"<p><a href='{speed}/report.html'>full report of the {speed} km/h run</a></p>")
+        parts.append(f"<img src='{speed}/figures/contact_force.png' alt='contact force at {speed} km/h'>")
+    parts.append("</body></html>")
+    path = Path(out) / "validation.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path

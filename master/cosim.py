@@ -143,7 +143,7 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
         t = n * h
         if n == 0:
             pantograph.initialize(wire, vehicle.base(0.0), vehicle.speed)
-        pan_out = pantograph.outputs()
+            pan_out = pantograph.outputs()
         rec[n] = (t, vehicle.position(t), pan_out["contact_force"], pan_out["head_height"], wire["wire_height"])
         if n == n_steps:
             break
@@ -155,14 +155,16 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
                 pantograph.set_state(states[1])
             if coupling == "gauss-seidel" or it:
                 pantograph.step(t, h, wire_inputs(wire), vehicle.base(t), vehicle.speed)
-                force = pantograph.outputs()["contact_force"]
-                catenary.step(t, h, vehicle.position(t), vehicle.speed, force)
+                new_pan = pantograph.outputs()
+                catenary.step(t, h, vehicle.position(t), vehicle.speed, new_pan["contact_force"])
             else:
                 f0, f1 = force_hist
                 force = f1 if (np.isnan(f0) or not extrapolate) else 2 * f1 - f0
                 catenary.step(t, h, vehicle.position(t), vehicle.speed, max(force, 0.0))
                 pantograph.step(t, h, wire_inputs(wire), vehicle.base(t), vehicle.speed)
-            new_wire = dict(catenary.outputs())
+                new_pan = pantograph.outputs()
+            new_wire = catenary.outputs()
+        pan_out = new_pan
         wire = new_wire
         if progress and (n + 1) % report == 0:
             progress(n + 1, n_steps)
@@ -181,21 +183,25 @@ CATENARY_OUTPUTS = ["wire_height", "wire_velocity", "predicted_height", "complia
 
 
 class FmuCatenary:
-    """The catenary FMU behind the port protocol."""
+    """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
+
+    INPUTS = ["position", "speed", "contact_force"]
 
     def __init__(self, instance, parameters: dict):
         self.fmu = instance
         self.parameters = parameters
+        self._in = instance.refs(self.INPUTS)
+        self._out = instance.refs(CATENARY_OUTPUTS)
 
     def initialize(self, position: float, speed: float) -> None:
         self.fmu.setup(self.parameters, {"position": position, "speed": speed})
 
     def step(self, t, h, position, speed, contact_force) -> None:
-        self.fmu.set(position=position, speed=speed, contact_force=contact_force)
+        self.fmu.set_reals_by_ref(self._in, [float(position), float(speed), float(contact_force)])
         self.fmu.do_step(t, h)
 
     def outputs(self) -> dict[str, float]:
-        return dict(zip(CATENARY_OUTPUTS, self.fmu.get_reals(CATENARY_OUTPUTS)))
+        return dict(zip(CATENARY_OUTPUTS, self.fmu.get_reals_by_ref(self._out)))
 
     def get_state(self):
         return self.fmu.get_state()
@@ -205,26 +211,31 @@ class FmuCatenary:
 
 
 class FmuPantograph:
-    """The pantograph FMU behind the port protocol."""
+    """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
+
+    INPUTS = ["wire_height", "wire_velocity", "predicted_height", "wire_compliance",
+              "base_displacement", "base_velocity", "speed"]
 
     def __init__(self, instance, parameters: dict):
         self.fmu = instance
         self.parameters = parameters
+        self._in = instance.refs(self.INPUTS)
+        self._out = instance.refs(["contact_force", "head_height"])
 
-    def _inputs(self, wire, base, speed) -> dict:
-        return {"wire_height": wire["wire_height"], "wire_velocity": wire["wire_velocity"],
-                "predicted_height": wire["predicted_height"], "wire_compliance": wire["compliance"],
-                "base_displacement": base[0], "base_velocity": base[1], "speed": speed}
+    @staticmethod
+    def _values(wire, base, speed) -> list[float]:
+        return [float(wire["wire_height"]), float(wire["wire_velocity"]), float(wire["predicted_height"]),
+                float(wire["compliance"]), float(base[0]), float(base[1]), float(speed)]
 
     def initialize(self, wire, base, speed) -> None:
-        self.fmu.setup(self.parameters, self._inputs(wire, base, speed))
+        self.fmu.setup(self.parameters, dict(zip(self.INPUTS, self._values(wire, base, speed))))
 
     def step(self, t, h, wire, base, speed) -> None:
-        self.fmu.set(**self._inputs(wire, base, speed))
+        self.fmu.set_reals_by_ref(self._in, self._values(wire, base, speed))
         self.fmu.do_step(t, h)
 
     def outputs(self) -> dict[str, float]:
-        f, z = self.fmu.get_reals(["contact_force", "head_height"])
+        f, z = self.fmu.get_reals_by_ref(self._out)
         return {"contact_force": f, "head_height": z}
 
     def get_state(self):

@@ -169,6 +169,19 @@ class FmuInstance:
             else:
                 self.call(f"set {name}", self.slave.setString, vr, [str(value)])
 
+    def refs(self, names: list[str]) -> list[int]:
+        """Value references of Real variables, to pass to :meth:`set_reals_by_ref`."""
+        for n in names:
+            if self.types.get(n) != "Real":
+                raise FmuError(f"{self.md.modelName} has no Real variable {n!r}")
+        return [self.vr[n] for n in names]
+
+    def set_reals_by_ref(self, refs: list[int], values: list[float]) -> None:
+        self.call("setReal", self.slave.setReal, refs, values)
+
+    def get_reals_by_ref(self, refs: list[int]) -> list[float]:
+        return self.call("getReal", self.slave.getReal, refs)
+
     def get_reals(self, names: list[str]) -> list[float]:
         return self.call("getReal", self.slave.getReal, [self.vr[n] for n in names])
 

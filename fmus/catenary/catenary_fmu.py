@@ -37,14 +37,6 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         self.position = 0.0
         self.speed = 0.0
         self.contact_force = 0.0
-        self.wire_height = 0.0
-        self.wire_velocity = 0.0
-        self.predicted_height = 0.0
-        self.compliance = 0.0
-        self.slack_droppers = 0
-        self.uplift_nearest_support = 0.0
-        for i in range(N_MONITORED):
-            setattr(self, f"dropper_force_{i + 1}", 0.0)
         self._slave = None
         self._failed = None
         par = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
@@ -57,23 +49,26 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         self.register_variable(Boolean("static_start", **par))
         for name in ("position", "speed", "contact_force"):
             self.register_variable(Real(name, causality=Fmi2Causality.input))
+        # outputs are computed from the slave when they are read (no setter: nothing to restore)
         out = dict(causality=Fmi2Causality.output, initial=Fmi2Initial.exact)
         for name in ("wire_height", "wire_velocity", "predicted_height", "compliance", "uplift_nearest_support"):
-            self.register_variable(Real(name, **out))
-        self.register_variable(Integer("slack_droppers", variability=Fmi2Variability.discrete, **out))
+            self.register_variable(Real(name, getter=lambda name=name: self._output(name), **out))
+        self.register_variable(Integer("slack_droppers", variability=Fmi2Variability.discrete,
+                                       getter=lambda: int(self._output("slack_droppers")), **out))
         for i in range(N_MONITORED):
-            self.register_variable(Real(f"dropper_force_{i + 1}", **out))
+            self.register_variable(Real(f"dropper_force_{i + 1}", getter=lambda i=i: self._dropper_force(i), **out))
 
     # ---- helpers --------------------------------------------------------------------------------
-    def _publish(self):
-        s = self._slave
-        self.wire_height, self.wire_velocity = s.wire_height, s.wire_velocity
-        self.predicted_height, self.compliance = s.predicted_height, s.compliance
-        self.slack_droppers = s.slack_droppers
-        self.uplift_nearest_support = s.uplift_nearest_support
-        forces = s.monitored_dropper_forces()
-        for i in range(N_MONITORED):
-            setattr(self, f"dropper_force_{i + 1}", float(forces[i]) if i < forces.size else 0.0)
+    def _output(self, name):
+        if self._slave is None or self._failed:
+            return 0.0
+        return getattr(self._slave, name)
+
+    def _dropper_force(self, i):
+        if self._slave is None or self._failed:
+            return 0.0
+        forces = self._slave.monitored_dropper_forces()
+        return float(forces[i]) if i < forces.size else 0.0
 
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
@@ -100,7 +95,6 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
             self._slave.initialize(start, self.speed, bool(self.static_start))
             self.contact_force = self._slave.force
-            self._publish()
         except Exception as err:   # refuse, never raise into the FMI layer
             self._fail(f"catenary initialization failed: {err}")
 
@@ -109,7 +103,6 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             return self._fail(f"refusing to step: {self._failed}")
         try:
             self._slave.do_step(step_size, self.position, self.speed, self.contact_force)
-            self._publish()
             return True
         except Exception as err:
             return self._fail(f"catenary step at t = {current_time} s failed: {err}")

@@ -29,7 +29,7 @@ from scipy.sparse.linalg import splu
 from models.catenary.assembly import to_banded_upper
 from models.catenary.model import CatenaryModel
 from models.integrators import GeneralizedAlpha
-from models.lcp import solve_lcp
+from models.lcp import _gesv, solve_lcp
 
 
 class StepperBase:
@@ -317,7 +317,8 @@ class CatenaryStepper(StepperBase):
         slope = self._ng
         height = self._wire_free + self.w * self._ng * force_guess
         if idx.size:
-            slope += float(btg[idx] @ np.linalg.solve(self._lcp[np.ix_(idx, idx)], btg[idx]))
+            sub = self._lcp.take(idx, axis=0).take(idx, axis=1)
+            slope += float(btg[idx] @ _gesv(sub, btg[idx])[2])
             height -= self.w * float(btg[idx] @ z[idx])
         compliance = self.w * slope
         return height - compliance * force_guess, compliance

@@ -67,15 +67,16 @@ class MonolithicSolver:
     """Couple a :class:`CatenaryModel` and a :class:`PantographModel` for one preset.
 
     ``reference=True`` uses the refactorizing :class:`ReferenceStepper` instead of the fast scheme.
-    ``roof_motion`` prescribes the car-roof motion (default: none).
+    ``roof_motion`` prescribes the car-roof motion (default: none); ``lumped_mass`` uses the
+    catenary's HRZ-lumped mass (for comparisons with solvers that need it).
     """
 
     def __init__(self, preset: Preset, dropper_model: str | None = None, reference: bool = False,
-                 roof_motion: RoofMotion | None = None):
+                 roof_motion: RoofMotion | None = None, lumped_mass: bool = False):
         self.preset = preset
         self.dropper_model = dropper_model or preset.simulation.dropper_model
         sim = preset.simulation
-        self.catenary = CatenaryModel(preset.catenary, self.dropper_model)
+        self.catenary = CatenaryModel(preset.catenary, self.dropper_model, lumped_mass)
         self.pantograph = PantographModel(preset.pantograph)
         self.scheme = GeneralizedAlpha.from_rho_inf(sim.rho_inf)
         self.dt = sim.time_step

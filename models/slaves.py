@@ -15,6 +15,7 @@ wire extrapolated from its height and velocity.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -113,7 +114,7 @@ class CatenarySlave:
         return force
 
     def _check_position(self, position: float) -> None:
-        if not np.isfinite(position) or not 0.0 <= position <= self.model.length:
+        if not math.isfinite(position) or not 0.0 <= position <= self.model.length:
             raise SlaveError(f"position = {position!r} m: outside the line [0, {self.model.length}] m")
 
     def _prepare(self) -> None:
@@ -129,7 +130,7 @@ class CatenarySlave:
     def do_step(self, step: float, position: float, speed: float, contact_force: float) -> None:
         """Advance by ``step`` (a whole number of internal steps)."""
         k = _substeps(step, self.dt)
-        if not np.isfinite(contact_force) or not np.isfinite(speed):
+        if not math.isfinite(contact_force) or not math.isfinite(speed):
             raise SlaveError(f"contact_force = {contact_force!r} N, speed = {speed!r} m/s: must be finite")
         self._check_position(position)
         end = position + speed * step
@@ -152,11 +153,12 @@ class CatenarySlave:
 
     @property
     def wire_height(self) -> float:
-        return self.stepper.wire_height(self.position)
+        """Contact wire height at the pantograph (m above its support height) at the current time."""
+        return self.stepper.contact_wire_height
 
     @property
     def wire_velocity(self) -> float:
-        return self.model.wire_displacement(self.stepper.v, self.position)[0]
+        return self.stepper.contact_wire_velocity
 
     @property
     def slack_droppers(self) -> int:

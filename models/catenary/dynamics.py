@@ -55,8 +55,10 @@ class StepperBase:
         self.load_dofs = np.zeros(0, dtype=np.int64)
         self.load_values = np.zeros(0)
         self.contact_force = 0.0
-        #: contact wire height (m above its support height) at the contact point at t_n
+        #: contact wire height (m above its support height) and vertical velocity (m/s) at the
+        #: contact point at t_n
         self.contact_wire_height = float("nan")
+        self.contact_wire_velocity = float("nan")
         self._alpha, self._beta = model.rayleigh
         safe = np.where(bl.dofs >= 0, bl.dofs, 0)
         self._bl_dofs = safe
@@ -119,7 +121,8 @@ class StepperBase:
         """A deep copy of the state (for save/restore)."""
         return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy(), "lam": self.lam.copy(),
                 "load_dofs": self.load_dofs.copy(), "load_values": self.load_values.copy(),
-                "contact_force": self.contact_force, "contact_wire_height": self.contact_wire_height}
+                "contact_force": self.contact_force, "contact_wire_height": self.contact_wire_height,
+                "contact_wire_velocity": self.contact_wire_velocity}
 
     def restore(self, state: dict) -> None:
         self.x, self.v, self.a = state["x"].copy(), state["v"].copy(), state["a"].copy()
@@ -127,6 +130,7 @@ class StepperBase:
         self.load_dofs, self.load_values = state["load_dofs"].copy(), state["load_values"].copy()
         self.contact_force = state["contact_force"]
         self.contact_wire_height = state["contact_wire_height"]
+        self.contact_wire_velocity = state["contact_wire_velocity"]
 
     def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None:
         """Start at rest in a static equilibrium (x, corrections λ, contact force at ``position``)."""
@@ -137,6 +141,7 @@ class StepperBase:
         self.contact_force = float(force)
         self.load_dofs, self.load_values = self.model.load_vector(position, force)
         self.contact_wire_height = self.wire_height(position)
+        self.contact_wire_velocity = 0.0
 
     def wire_height(self, position: float) -> float:
         """Contact wire height above its support height at ``position`` and t_n, m."""
@@ -346,6 +351,7 @@ class CatenaryStepper(StepperBase):
             lam = self.lam
         self._finish(x_new, lam, force, self._load_dofs_next, self._shape_kept * force)
         self.contact_wire_height = self._wire_static + float(self._shape_kept @ x_new[self._load_dofs_next])
+        self.contact_wire_velocity = float(self._shape_kept @ self.v[self._load_dofs_next])
         return force
 
 
@@ -388,6 +394,7 @@ class ReferenceStepper(StepperBase):
         dofs, values = self.model.load_vector(self._position, force)
         self._finish(x, lam, force, dofs, values)
         self.contact_wire_height = self.wire_height(self._position)
+        self.contact_wire_velocity = self.model.wire_displacement(self.v, self._position)[0]
 
 
 def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray, kappa: np.ndarray,

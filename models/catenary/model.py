@@ -66,6 +66,20 @@ class BilinearElements:
         return sp.csr_matrix((self.signs[keep], (self.dofs[keep], cols[keep])), shape=(n, self.n))
 
 
+def _hrz(mass: np.ndarray, k: int, components: tuple[str, ...]) -> np.ndarray:
+    """HRZ lumping of element mass matrices (n, k, k): the diagonal, scaled so that every element
+    keeps its translational mass. Translational local DOFs: beam [w1, θ1, w2, θ2] -> 0, 2; bar -> all;
+    frame [u, w, θ, u, w, θ] -> 0, 1, 3, 4."""
+    trans = {4: [0, 2], 2: [0, 1], 6: [0, 1, 3, 4]}[k]
+    diag = np.einsum("nii->ni", mass)
+    total = mass[:, trans][:, :, trans].sum(axis=(1, 2))
+    scale = np.where(diag[:, trans].sum(axis=1) > 0, total / np.maximum(diag[:, trans].sum(axis=1), 1e-300), 0.0)
+    out = np.zeros_like(mass)
+    idx = np.arange(k)
+    out[:, idx, idx] = diag * scale[:, None]
+    return out
+
+
 class CatenaryModel:
     """Finite-element catenary with a selectable dropper model (``rod``, ``beam`` or ``spring``).
 
@@ -77,9 +91,11 @@ class CatenaryModel:
     are bilinear springs; steady arms a lumped mass and a vertical spring on the contact wire.
     """
 
-    def __init__(self, params: CatenaryParams, dropper_model: str = "rod"):
+    def __init__(self, params: CatenaryParams, dropper_model: str = "rod", lumped_mass: bool = False):
         self.params = params
         self.dropper_model = check_dropper_model(dropper_model)
+        #: diagonal (HRZ-lumped) mass instead of the consistent one, for solvers that need M⁻¹ sparse
+        self.lumped_mass = lumped_mass
         self.stations: Stations = build_stations(params.line)
         self.shape: StaticShape = find_shape(params, self.stations)
         self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
@@ -140,6 +156,8 @@ class CatenaryModel:
         w_arm = dm.index(CONTACT, "w", interior)
         lumped = [(wc, d.clamp_mass_contact + end_mass), (wm, d.clamp_mass_messenger + end_mass),
                   (w_arm, np.full(w_arm.size, p.supports.steady_arm_mass))]
+        if self.lumped_mass:
+            ms = [(a, _hrz(b, a.shape[1], self.dofs.components)) for a, b in ms]
         self.M = sum((assemble_matrix(a, b, n) for a, b in ms), sp.csr_matrix((n, n)))
         self.M = self.M + sum((diagonal(i, np.broadcast_to(v, i.shape), n) for i, v in lumped), sp.csr_matrix((n, n)))
         k_lin = sum((assemble_matrix(a, b, n) for a, b in ks), sp.csr_matrix((n, n)))

@@ -236,9 +236,14 @@ class PantographSlave:
         self.started = False
         self.force = 0.0
         self.step_index = 0
+        self._load_key: tuple | None = None
+        self._load_value = np.zeros(self.model.n)
 
     def _load(self, speed: float, zb: float, vb: float) -> np.ndarray:
-        return self.model.load(self.model.uplift(speed * 3.6), zb, vb)
+        key = (speed, zb, vb)
+        if key != self._load_key:                      # constant speed, no roof motion: reuse
+            self._load_key, self._load_value = key, self.model.load(self.model.uplift(speed * 3.6), zb, vb)
+        return self._load_value
 
     def start(self, wire_height: float, speed: float, zb: float = 0.0, vb: float = 0.0) -> None:
         """Static equilibrium pressed against a wire at ``wire_height``."""
@@ -254,7 +259,7 @@ class PantographSlave:
                 speed: float = 0.0) -> None:
         k = _substeps(step, self.dt)
         values = (wire_height, wire_velocity, predicted_height, compliance, base_displacement, base_velocity, speed)
-        if not all(np.isfinite(v) for v in values):
+        if not all(math.isfinite(v) for v in values):
             raise SlaveError(f"inputs must be finite, got {values}")
         if compliance < 0:
             raise SlaveError(f"wire_compliance = {compliance!r} m/N: must be >= 0")

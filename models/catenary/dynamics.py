@@ -74,8 +74,9 @@ class StepperBase:
         """rhs −= weight·B·λ, touching only the elements with λ ≠ 0."""
         idx = np.flatnonzero(lam)
         if idx.size:
+            # no two elements share a DOF (a support's unused slot points at DOF 0 with sign 0)
             for col in (0, 1):
-                np.subtract.at(rhs, self._bl_dofs[idx, col], weight * self._bl_signs[idx, col] * lam[idx])
+                rhs[self._bl_dofs[idx, col]] -= weight * self._bl_signs[idx, col] * lam[idx]
 
     def _force_offset(self) -> np.ndarray:
         """A with F_lin_{n+1} = A + κ δ_{n+1} (the known part, from the state at t_n)."""
@@ -197,10 +198,12 @@ class CatenaryStepper(StepperBase):
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
         self._active = np.zeros(m + 1, dtype=bool)
         self._element = -1
-        self._g4_dofs = np.full(4, -1)
+        self._chunk: tuple[int, int] | None = None
         self._zero_m = np.zeros(m)
 
     def _ext_nl(self, vec: np.ndarray) -> np.ndarray:
+        """Bᵀvec for the switching elements; ``vec`` of shape (n,) or (3, n) (two gathers: faster
+        than the sparse product here)."""
         return (vec[..., self._nl_dofs[:, 0]] * self._nl_signs[:, 0]
                 + vec[..., self._nl_dofs[:, 1]] * self._nl_signs[:, 1])
 
@@ -233,24 +236,33 @@ class CatenaryStepper(StepperBase):
             raise np.linalg.LinAlgError(f"banded solve failed (dpbtrs info {info})")
         return x if rhs.ndim == 2 else x[:, 0]
 
-    def _enter_element(self, element: int, dofs: np.ndarray) -> None:
-        """Influence columns K_eff⁻¹e_j of the element's four DOFs; the columns of DOFs shared with
-        the previous element (the common node) are kept, the others solved for."""
+    #: contact-wire elements whose influence columns are computed together
+    CHUNK = 64
+
+    def _load_chunk(self, element: int) -> None:
+        """Influence columns K_eff⁻¹e_j of every contact-wire DOF of the elements
+        [element, element + CHUNK), in one multi-right-hand-side solve."""
         n = self.model.n_dof
-        keep = dofs >= 0
-        g4t = np.zeros((4, n))
-        old = dict(zip(self._g4_dofs.tolist(), range(4))) if self._element >= 0 else {}
-        todo = [j for j in range(4) if keep[j] and int(dofs[j]) not in old]
-        for j in range(4):
-            if keep[j] and int(dofs[j]) in old:
-                g4t[j] = self._g4t[old[int(dofs[j])]]
-        if todo:
-            unit = np.zeros((n, len(todo)), order="F")
-            unit[dofs[todo], np.arange(len(todo))] = 1.0
-            g4t[todo] = self._solve(unit).T
-        self._g4t, self._g4_dofs = g4t, np.where(keep, dofs, -1)
-        self._btg4 = (self._bt_nl @ g4t.T)
-        self._etg4 = np.where(keep[:, None], g4t.T[np.maximum(dofs, 0)], 0.0)
+        elem_dofs = self.model._element_dofs
+        lo, hi = element, min(element + self.CHUNK, elem_dofs.shape[0])
+        cols = np.unique(elem_dofs[lo:hi])
+        cols = cols[cols >= 0]
+        unit = np.zeros((n, cols.size), order="F")
+        unit[cols, np.arange(cols.size)] = 1.0
+        g = self._solve(unit)
+        self._chunk = (lo, hi)
+        self._chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
+        self._chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
+        self._col_of = np.full(n + 1, cols.size, dtype=np.int64)                    # -1 maps to the zero row
+        self._col_of[cols] = np.arange(cols.size)
+
+    def _enter_element(self, element: int, dofs: np.ndarray) -> None:
+        if self._chunk is None or not self._chunk[0] <= element < self._chunk[1]:
+            self._load_chunk(element)
+        cols = self._col_of[dofs]                      # dof -1 -> index n -> the zero row
+        self._g4t = self._chunk_gt[cols]
+        self._btg4 = self._chunk_btg[:, cols]
+        self._etg4 = np.where((dofs >= 0)[:, None], self._g4t[:, np.maximum(dofs, 0)].T, 0.0)
         self._element = element
 
     def _known_rhs(self) -> np.ndarray:

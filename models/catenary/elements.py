@@ -109,8 +109,9 @@ def hermite(xi: float, length: float) -> tuple[np.ndarray, np.ndarray]:
 
     Returns (N, dN/dx) for the DOFs ``[w1, θ1, w2, θ2]``: w(x) = N·q and w'(x) = dN·q.
     """
-    l = length
-    x2, x3 = xi * xi, xi * xi * xi
-    n = np.array([1 - 3 * x2 + 2 * x3, l * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3, l * (x3 - x2)])
-    dn = np.array([(-6 * xi + 6 * x2) / l, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / l, 3 * x2 - 2 * xi])
+    l, xi = float(length), float(xi)
+    x2 = xi * xi
+    x3 = x2 * xi
+    n = np.array((1 - 3 * x2 + 2 * x3, l * (xi - 2 * x2 + x3), 3 * x2 - 2 * x3, l * (x3 - x2)))
+    dn = np.array(((-6 * xi + 6 * x2) / l, 1 - 4 * xi + 3 * x2, (6 * xi - 6 * x2) / l, 3 * x2 - 2 * xi))
     return n, dn

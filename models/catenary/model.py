@@ -100,6 +100,8 @@ class CatenaryModel:
         self.shape: StaticShape = find_shape(params, self.stations)
         self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
         self._last_points: list = []
+        self._last_element = 0
+        self._xs = self.stations.x.tolist()            # plain floats: fast scalar comparisons
         self._assemble()
 
     # ---- assembly -------------------------------------------------------------------------------
@@ -203,10 +205,13 @@ class CatenaryModel:
         for cached in self._last_points:             # the current and the next position
             if cached[0] == x:
                 return cached[1]
-        xs = self.stations.x
+        xs = self._xs
         if not xs[0] <= x <= xs[-1]:
             raise ValueError(f"position {x} m is outside the line [0, {xs[-1]}] m")
-        e = int(min(np.searchsorted(xs, x, side="right") - 1, xs.size - 2))
+        e = self._last_element                       # the pantograph moves on: try the last element
+        if not (xs[e] <= x < xs[e + 1] or (e == len(xs) - 2 and x == xs[-1])):
+            e = int(min(np.searchsorted(self.stations.x, x, side="right") - 1, len(xs) - 2))
+            self._last_element = e
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
         result = (self._element_dofs[e], n, dn, e)

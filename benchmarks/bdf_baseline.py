@@ -80,10 +80,11 @@ def bdf_run(preset, dropper: str, window: float, rtol: float = 1e-3, atol: float
 
 
 def ours(preset, dropper: str, window: float):
+    """Our solver on the same model and window; the time counts the static start and the steps,
+    as the BDF time counts the integration (neither counts building the model)."""
     p = preset.replace(**{"simulation.duration": window})
-    t0 = time.perf_counter()
     result = MonolithicSolver(p, dropper, lumped_mass=True).run()
-    return result.time, result.contact_force, time.perf_counter() - t0
+    return result.time, result.contact_force, result.wall_time
 
 
 def main() -> None:

@@ -126,7 +126,40 @@ class FmuInstance:
     def __enter__(self) -> "FmuInstance":
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._instantiated = True
+        self._bind_fast_calls()
         return self
+
+    def _bind_fast_calls(self) -> None:
+        """fmi2DoStep/SetReal/GetReal through ctypes.PyDLL, which keeps the GIL during the call: a
+        Python FMU (pythonfmu) then runs on the caller's thread state instead of re-acquiring the
+        GIL, which makes its numpy work measurably faster (benchmarks/RESULTS.md)."""
+        import ctypes
+        lib = ctypes.PyDLL(self.slave.dll._name)
+        uint_p, dbl_p = ctypes.POINTER(ctypes.c_uint), ctypes.POINTER(ctypes.c_double)
+        self._do_step = lib.fmi2DoStep
+        self._do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+        self._set_real = lib.fmi2SetReal
+        self._set_real.argtypes = [ctypes.c_void_p, uint_p, ctypes.c_size_t, dbl_p]
+        self._get_real = lib.fmi2GetReal
+        self._get_real.argtypes = [ctypes.c_void_p, uint_p, ctypes.c_size_t, dbl_p]
+        for fn in (self._do_step, self._set_real, self._get_real):
+            fn.restype = ctypes.c_int
+        self._arrays: dict[tuple, tuple] = {}
+
+    def _buffers(self, refs: list[int]):
+        key = tuple(refs)
+        buf = self._arrays.get(key)
+        if buf is None:
+            import ctypes
+            buf = ((ctypes.c_uint * len(refs))(*refs), (ctypes.c_double * len(refs))())
+            self._arrays[key] = buf
+        return buf
+
+    def _check(self, what: str, status: int) -> None:
+        if status > 1:                                   # fmi2Discard, fmi2Error, fmi2Fatal
+            if status == 4:
+                self.fatal = True
+            raise FmuError(f"{self.md.modelName}: {what} returned status {status}", status, self.messages)
 
     def __exit__(self, *exc) -> None:
         self.close()
@@ -177,10 +210,14 @@ class FmuInstance:
         return [self.vr[n] for n in names]
 
     def set_reals_by_ref(self, refs: list[int], values: list[float]) -> None:
-        self.call("setReal", self.slave.setReal, refs, values)
+        vr, buf = self._buffers(refs)
+        buf[:] = values
+        self._check("setReal", self._set_real(self.slave.component, vr, len(refs), buf))
 
     def get_reals_by_ref(self, refs: list[int]) -> list[float]:
-        return self.call("getReal", self.slave.getReal, refs)
+        vr, buf = self._buffers(refs)
+        self._check("getReal", self._get_real(self.slave.component, vr, len(refs), buf))
+        return buf[:]
 
     def get_reals(self, names: list[str]) -> list[float]:
         return self.call("getReal", self.slave.getReal, [self.vr[n] for n in names])
@@ -198,7 +235,9 @@ class FmuInstance:
             raise FmuError(f"{self.md.modelName} refused its parameters", 3, errors)
 
     def do_step(self, t: float, h: float) -> None:
-        self.call(f"doStep at t = {t:g} s", self.slave.doStep, t, h)
+        status = self._do_step(self.slave.component, t, h, 1)
+        if status > 1:
+            self._check(f"doStep at t = {t:g} s", status)
 
     def get_state(self):
         return self.call("getFMUstate", self.slave.getFMUstate)

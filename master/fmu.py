@@ -130,9 +130,10 @@ class FmuInstance:
         return self
 
     def _bind_fast_calls(self) -> None:
-        """fmi2DoStep/SetReal/GetReal through ctypes.PyDLL, which keeps the GIL during the call: a
-        Python FMU (pythonfmu) then runs on the caller's thread state instead of re-acquiring the
-        GIL, which makes its numpy work measurably faster (benchmarks/RESULTS.md)."""
+        """The hot calls (fmi2DoStep, fmi2SetReal, fmi2GetReal) bound once, with preallocated
+        ctypes buffers per list of value references: no per-call array construction or logging
+        dispatch. Through ctypes.PyDLL the GIL stays held during the call, which a Python FMU
+        (pythonfmu) takes anyway."""
         import ctypes
         lib = ctypes.PyDLL(self.slave.dll._name)
         uint_p, dbl_p = ctypes.POINTER(ctypes.c_uint), ctypes.POINTER(ctypes.c_double)

@@ -1,35 +1,56 @@
-"""Shared by the pantocat FMU wrappers (bundled into each FMU's resources): the FMU state holds the
-registered variables plus the whole internal state of the slave (``self._slave``), serialized
-with pickle."""
+"""Shared by the pantocat FMU wrappers (bundled into each FMU's resources): failure reporting, and
+the FMU state, which holds the registered variables plus the whole internal state of the slave
+(``self._slave``), serialized with pickle. No method lets an exception escape into the FMI layer
+(pythonfmu turns one into fmi2Fatal)."""
 import pickle
 import traceback
 
 
 class SlaveStateMixin:
-    """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``."""
+    """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``.
+
+    ``self._failed`` marks an instance that cannot step at all (failed initialization or state
+    restore); a refused step only logs and returns fmi2Discard, and the instance can be rolled back.
+    """
 
     #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
     error_status = None
 
     def _fail(self, message):
+        """Log a failure that leaves the instance unusable; returns False (fmi2Discard)."""
         self._failed = message
         self.log(message, self.error_status)
         return False
 
+    def _refuse(self, message):
+        """Log a refused step; the instance stays usable (e.g. after a state rollback)."""
+        self.log(message, self.error_status)
+        return False
+
     def _get_fmu_state(self):
-        state = super()._get_fmu_state()
-        state["_slave_state"] = self._slave.get_state() if self._slave is not None else None
-        return state
+        try:
+            state = super()._get_fmu_state()
+            state["_slave_state"] = self._slave.get_state() if self._slave is not None else None
+            state["_failed"] = self._failed
+            return state
+        except Exception:
+            self.log("could not save the state:\n" + traceback.format_exc(), self.error_status)
+            return {"_slave_state": None, "_failed": "the state could not be saved"}
 
     def _set_fmu_state(self, state):
-        state = dict(state)
-        slave_state = state.pop("_slave_state", None)
-        super()._set_fmu_state(state)
-        if slave_state is not None and self._slave is not None:
-            try:
-                self._slave.set_state(slave_state)
-            except Exception:
-                self.log("could not restore the state:\n" + traceback.format_exc(), self.error_status)
+        try:
+            state = dict(state)
+            slave_state = state.pop("_slave_state", None)
+            failed = state.pop("_failed", None)
+            super()._set_fmu_state(state)
+            if slave_state is None or self._slave is None:
+                if slave_state is not None or self._slave is not None:
+                    self._fail("the FMU state and this instance do not match (initialized vs not)")
+                return
+            self._slave.set_state(slave_state)
+            self._failed = failed
+        except Exception:
+            self._fail("could not restore the state:\n" + traceback.format_exc())
 
     @staticmethod
     def _fmu_state_to_bytes(state):
@@ -37,4 +58,7 @@ class SlaveStateMixin:
 
     @staticmethod
     def _fmu_state_from_bytes(state):
-        return pickle.loads(state)
+        try:
+            return pickle.loads(state)
+        except Exception:
+            return {"_slave_state": None, "_failed": "the serialized FMU state could not be read"}

@@ -2,9 +2,9 @@
 
 Contact force: low-pass filtered to 0–20 Hz (Butterworth, order 4, zero phase) before statistics;
 mean, σ, Fm ± 3σ, actual max and min over an *analysis section*; contact loss as the percentage of
-samples without contact in the unfiltered force there. Default section: the travelled part of the
-line without two spans at each end (one span on lines of fewer than six spans), where the pinned
-wire ends disturb the result. Uplift at a support: the largest rise of the contact wire at the
+samples without contact in the unfiltered force there. Default section: the line without two
+spans at each end (one span on lines of fewer than six spans), where the pinned wire ends disturb
+the result, cut to the part the pantograph travelled. Uplift at a support: the largest rise of the contact wire at the
 registration point above its static position. Droppers: static force, mean, max, min and range of
 the dynamic force, and the time spent slack, over the whole run.
 """
@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
+
+from models.params import ParameterError
 
 CUTOFF_HZ = 20.0
 FILTER_ORDER = 4
@@ -41,7 +43,8 @@ def default_section(span_length: float, n_spans: int, start: float, end: float) 
     low = max(start, margin)
     high = min(end, n_spans * span_length - margin)
     if high <= low:
-        raise ValueError(f"no analysis section left between {low:.1f} m and {high:.1f} m")
+        raise ParameterError("section", (start, end), f"no analysis section left between {low:.1f} m and "
+                             f"{high:.1f} m (the run is too short, or the line too short, for the default)")
     return low, high
 
 
@@ -51,7 +54,7 @@ def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray
     filtered = lowpass(force, float(time[1] - time[0]))
     sel = (position >= section[0]) & (position <= section[1])
     if not sel.any():
-        raise ValueError(f"the pantograph never runs within the analysis section {section} m")
+        raise ParameterError("section", section, "the pantograph never runs within the analysis section")
     f = filtered[sel]
     mean, std = float(f.mean()), float(f.std())
     return {"mean": mean, "std": std, "stat_max": mean + 3 * std, "stat_min": mean - 3 * std,

@@ -13,6 +13,9 @@ from pathlib import Path
 
 EXIT_USAGE = 2
 
+from master.fmu import FmuError  # noqa: E402  (light: imports fmpy only when an FMU is opened)
+from models.params import ParameterError  # noqa: E402
+
 
 class UsageError(Exception):
     """A mistake of the user's: reported in one line, exit status 2."""
@@ -79,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
     run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
     run.add_argument("--section", type=_section, metavar="START:END",
-                     help="analysis section in m (default: the travelled line without two spans at each end)")
+                     help="analysis section in m (default: the line without two spans at each end, "
+                          "cut to the travelled part)")
     run.add_argument("--report", action="store_true", help="also write report.html with figures into the results folder")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     val = sub.add_parser("validate", help="validate the model against a standard (en50318)")
@@ -261,9 +265,12 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except ValueError as err:   # ParameterError and other bad values given by the user
+    except ParameterError as err:   # a bad value given by the user
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
+    except FmuError as err:         # an FMU refused a step or failed: one line, status 1
+        print(f"error: {err}", file=sys.stderr)
+        return 1
     except FileNotFoundError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE

@@ -38,7 +38,7 @@ class FmuError(RuntimeError):
 
 def _sources() -> list[Path]:
     files = [p for p in (ROOT / "models").rglob("*") if p.suffix in (".py", ".toml")]
-    return files + list(FMU_SOURCES.values()) + [FMU_COMMON]
+    return files + list(FMU_SOURCES.values()) + [FMU_COMMON, Path(__file__)]
 
 
 def fmus_up_to_date(build_dir: Path = DEFAULT_BUILD_DIR) -> bool:
@@ -71,7 +71,9 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             if proc.returncode != 0 or not built.exists():
                 raise FmuError(f"building {name} failed", messages=[proc.stderr.strip()[-2000:]])
             _declare_dependencies(built)
-            shutil.move(str(built), out[name])
+            partial = out[name].with_suffix(".fmu.partial")       # same folder: the rename is atomic
+            shutil.copyfile(built, partial)
+            os.replace(partial, out[name])
     return out
 
 
@@ -135,7 +137,8 @@ class FmuInstance:
         dispatch. Through ctypes.PyDLL the GIL stays held during the call, which a Python FMU
         (pythonfmu) takes anyway."""
         import ctypes
-        lib = ctypes.PyDLL(self.slave.dll._name)
+        lib = ctypes.PyDLL(self.slave.dll._name)      # a second handle: released in close()
+        self._pydll = lib
         uint_p, dbl_p = ctypes.POINTER(ctypes.c_uint), ctypes.POINTER(ctypes.c_double)
         self._do_step = lib.fmi2DoStep
         self._do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
@@ -173,10 +176,21 @@ class FmuInstance:
                         self.slave.terminate()
                     except Exception:
                         pass
-                self.slave.freeInstance()
+                self.slave.freeInstance()               # also releases fmpy's handle
+                self._release_handle()
         finally:
             self._instantiated = False
             shutil.rmtree(self._dir, ignore_errors=True)
+
+    def _release_handle(self) -> None:
+        """Release our handle on the FMU's library too, so that it unloads now, as fmpy intends,
+        and not at process exit after Python has shut down (the library's static destructors
+        still touch Python objects)."""
+        lib = getattr(self, "_pydll", None)
+        if lib is not None:
+            from fmpy import freeLibrary
+            freeLibrary(lib._handle)
+            self._pydll = None
 
     def call(self, what: str, fn, *args):
         from fmpy.fmi1 import FMICallException

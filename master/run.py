@@ -11,6 +11,7 @@ import numpy as np
 from master.cosim import FmuCatenary, FmuPantograph, Vehicle, cosimulate
 from master.fmu import DEFAULT_BUILD_DIR, FmuInstance, build_fmus
 from models.monolithic import RunResult
+from models.params import ParameterError
 from models.presets import Preset
 
 
@@ -19,8 +20,8 @@ def check_exchange_period(preset: Preset, exchange_period: float | None) -> floa
     h = dt if exchange_period is None else float(exchange_period)
     k = round(h / dt)
     if not h > 0 or k < 1 or abs(k * dt - h) > 1e-9 * h:
-        raise ValueError(f"exchange_period = {exchange_period!r} s: must be a whole multiple of the "
-                         f"time step {dt} s")
+        raise ParameterError("exchange_period", exchange_period,
+                             f"must be a whole multiple of the time step {dt} s")
     return h
 
 

@@ -8,7 +8,6 @@ solver is the reference against which the FMU co-simulation is measured.
 """
 from __future__ import annotations
 
-import logging
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -20,8 +19,6 @@ from models.catenary.model import DROPPER, SUPPORT, CatenaryModel
 from models.integrators import GeneralizedAlpha
 from models.pantograph.model import PantographModel, PantographStepper
 from models.presets import Preset
-
-log = logging.getLogger(__name__)
 
 RoofMotion = Callable[[float], tuple[float, float]]
 """Car-roof motion: time (s) -> (vertical displacement m, velocity m/s)."""

@@ -100,7 +100,7 @@ class CatenarySlave:
         force = 0.0
         if static_start:
             pan = PantographModel(self.preset.pantograph)
-            q_free, dq_df = pan.static_response(pan.load(pan.uplift(self.preset.simulation.speed_kmh)))
+            q_free, dq_df = pan.static_response(pan.load(pan.uplift(self.speed * 3.6)))
             x, lam, force = static_equilibrium(self.model, position, q_free[0], -dq_df[0],
                                                self.preset.pantograph.contact_stiffness)
         else:
@@ -187,12 +187,16 @@ class CatenarySlave:
     def get_state(self) -> dict:
         return {"stepper": self.stepper.get_state(), "step_index": self.step_index,
                 "position": self.position, "speed": self.speed, "force": self.force,
-                "n_fields": len(self.fields.time), "active": self.stepper._active.copy(),
+                "n_fields": len(self.fields.time),
                 "predicted_height": self.predicted_height, "compliance": self.compliance}
 
     def set_state(self, state: dict) -> None:
+        """Restore a state saved by this instance. The recorded fields of earlier steps live in the
+        instance that recorded them, so a state from later than the current record is refused."""
+        if state["n_fields"] > len(self.fields.time):
+            raise SlaveError(f"cannot restore a state of step {state['step_index']}: this instance has recorded "
+                             f"only {len(self.fields.time)} steps")
         self.stepper.restore(state["stepper"])
-        self.stepper._active = state["active"].copy()
         self.step_index = state["step_index"]
         self.position, self.speed, self.force = state["position"], state["speed"], state["force"]
         self.fields.truncate(state["n_fields"])

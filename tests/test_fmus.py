@@ -58,7 +58,7 @@ def test_catenary_fmu_settles_on_the_static_solution(fmus, tmp_path):
         h = preset.simulation.time_step
         for n in range(8000):
             fmu.do_step(n * h, h)
-        height, slack = fmu.get_reals(["wire_height"])[0], None
+        height = fmu.get_reals(["wire_height"])[0]
     model = CatenaryModel(preset.catenary)
     bl = model.bilinear
     x, lam, _ = newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
@@ -74,7 +74,7 @@ def test_catenary_fmu_static_start_matches_core(fmus, tmp_path):
     solver = MonolithicSolver(preset)
     solver.start()
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
-        fmu.setup({"preset": str(path)}, {"position": 95.0, "speed": 0.0})
+        fmu.setup({"preset": str(path)}, {"position": 95.0, "speed": preset.simulation.speed})
         height = fmu.get_reals(["wire_height"])[0]
     assert height == pytest.approx(solver.cat_step.wire_height(95.0), abs=1e-12)
 
@@ -194,6 +194,8 @@ def test_bad_input_is_refused_with_a_logged_error_and_the_instance_survives(fmus
         assert any("position" in m and "10000" in m for m in fmu.messages)
         fmu.set_state(state)                                          # rollback works after a refusal
         fmu.set(position=50.0)
+        fmu.do_step(0.0, h)                                           # and the instance steps on
+        assert np.isfinite(fmu.get_reals(["wire_height"])[0])
 
 
 def test_bad_parameter_is_refused(fmus, tmp_path):

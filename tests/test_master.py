@@ -97,7 +97,7 @@ def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
 def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     """The exported SSP, run by libcosim's fixed-step algorithm, gives the contact force of the
     master's Jacobi ordering at the same exchange period (both step every unit from t_n values)."""
-    libcosim = pytest.importorskip("libcosimpy")
+    pytest.importorskip("libcosimpy")
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -119,7 +119,6 @@ def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     for _ in range(n):
         execution.step()
         forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
-    assert libcosim is not None
     master = _run(preset, coupling="jacobi", extrapolate=False)
     forces = np.array(forces)
     assert forces.std() > 1.0

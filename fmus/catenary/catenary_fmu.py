@@ -62,12 +62,20 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     def _output(self, name):
         if self._slave is None or self._failed:
             return 0.0
-        return getattr(self._slave, name)
+        try:
+            return getattr(self._slave, name)
+        except Exception as err:                      # never raise into the FMI layer
+            self.log(f"could not compute {name}: {err}", Fmi2Status.error)
+            return float("nan")
 
     def _dropper_force(self, i):
         if self._slave is None or self._failed:
             return 0.0
-        forces = self._slave.monitored_dropper_forces()
+        try:
+            forces = self._slave.monitored_dropper_forces()
+        except Exception as err:
+            self.log(f"could not compute the dropper forces: {err}", Fmi2Status.error)
+            return float("nan")
         return float(forces[i]) if i < forces.size else 0.0
 
     # ---- FMI callbacks --------------------------------------------------------------------------
@@ -100,12 +108,12 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if self._failed:
-            return self._fail(f"refusing to step: {self._failed}")
+            return self._refuse(f"refusing to step: {self._failed}")
         try:
             self._slave.do_step(step_size, self.position, self.speed, self.contact_force)
             return True
         except Exception as err:
-            return self._fail(f"catenary step at t = {current_time} s failed: {err}")
+            return self._refuse(f"catenary step at t = {current_time} s refused: {err}")
 
     def terminate(self):
         try:

@@ -84,11 +84,11 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         if self._failed:
-            return self._fail(f"refusing to step: {self._failed}")
+            return self._refuse(f"refusing to step: {self._failed}")
         try:
             self._slave.do_step(step_size, self.wire_height, self.wire_velocity, self.predicted_height,
                                 self.wire_compliance, self.base_displacement, self.base_velocity, self.speed)
             self.contact_force, self.head_height = self._slave.force, self._slave.head_height
             return True
         except Exception as err:
-            return self._fail(f"pantograph step at t = {current_time} s failed: {err}")
+            return self._refuse(f"pantograph step at t = {current_time} s refused: {err}")

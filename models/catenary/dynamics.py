@@ -220,8 +220,14 @@ class CatenaryStepper(StepperBase):
         self.lam, self.contact_force = lam, force
         self.load_dofs, self.load_values = load_dofs, load_values
 
+    def get_state(self) -> dict:
+        state = super().get_state()
+        state["active"] = self._active.copy()           # the complementarity warm start
+        return state
+
     def restore(self, state: dict) -> None:
         super().restore(state)
+        self._active = state["active"].copy()
         self._state = np.stack([self.x, self.v, self.a])
         self._bind()
 

@@ -32,6 +32,7 @@ class CatenaryPort(Protocol):
     def outputs(self) -> dict[str, float]: ...
     def get_state(self): ...
     def set_state(self, state) -> None: ...
+    def free_state(self, state) -> None: ...
 
 
 class PantographPort(Protocol):
@@ -40,6 +41,7 @@ class PantographPort(Protocol):
     def outputs(self) -> dict[str, float]: ...
     def get_state(self): ...
     def set_state(self, state) -> None: ...
+    def free_state(self, state) -> None: ...
 
 
 @dataclass
@@ -80,6 +82,9 @@ class DirectCatenary:
     def set_state(self, state) -> None:
         self.slave.set_state(state)
 
+    def free_state(self, state) -> None:
+        pass
+
 
 class DirectPantograph:
     """A :class:`PantographSlave` behind the port protocol (no FMI)."""
@@ -102,6 +107,9 @@ class DirectPantograph:
 
     def set_state(self, state) -> None:
         self.slave.set_state(state)
+
+    def free_state(self, state) -> None:
+        pass
 
 
 @dataclass
@@ -149,21 +157,27 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
             break
         states = (catenary.get_state(), pantograph.get_state()) if iterations else None
         force_hist = [force_hist[1], pan_out["contact_force"]]
+        step_wire = wire_inputs(wire)
         for it in range(iterations + 1):
             if it:
                 catenary.set_state(states[0])
                 pantograph.set_state(states[1])
+                # the wire over the step from the previous pass: linear from t_n to its t_{n+1} height
+                step_wire = {**step_wire, "wire_velocity": (new_wire["wire_height"] - wire["wire_height"]) / h}
             if coupling == "gauss-seidel" or it:
-                pantograph.step(t, h, wire_inputs(wire), vehicle.base(t), vehicle.speed)
+                pantograph.step(t, h, step_wire, vehicle.base(t), vehicle.speed)
                 new_pan = pantograph.outputs()
                 catenary.step(t, h, vehicle.position(t), vehicle.speed, new_pan["contact_force"])
             else:
                 f0, f1 = force_hist
                 force = f1 if (np.isnan(f0) or not extrapolate) else 2 * f1 - f0
                 catenary.step(t, h, vehicle.position(t), vehicle.speed, max(force, 0.0))
-                pantograph.step(t, h, wire_inputs(wire), vehicle.base(t), vehicle.speed)
+                pantograph.step(t, h, step_wire, vehicle.base(t), vehicle.speed)
                 new_pan = pantograph.outputs()
             new_wire = catenary.outputs()
+        if states:
+            catenary.free_state(states[0])
+            pantograph.free_state(states[1])
         pan_out = new_pan
         wire = new_wire
         if progress and (n + 1) % report == 0:
@@ -209,6 +223,9 @@ class FmuCatenary:
     def set_state(self, state) -> None:
         self.fmu.set_state(state)
 
+    def free_state(self, state) -> None:
+        self.fmu.free_state(state)
+
 
 class FmuPantograph:
     """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
@@ -243,3 +260,6 @@ class FmuPantograph:
 
     def set_state(self, state) -> None:
         self.fmu.set_state(state)
+
+    def free_state(self, state) -> None:
+        self.fmu.free_state(state)

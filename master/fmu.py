@@ -259,3 +259,6 @@ class FmuInstance:
 
     def set_state(self, state) -> None:
         self.call("setFMUstate", self.slave.setFMUstate, state)
+
+    def free_state(self, state) -> None:
+        self.call("freeFMUstate", self.slave.freeFMUstate, state)

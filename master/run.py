@@ -53,14 +53,16 @@ def run_fmus(preset: Preset, exchange_period: float | None = None, coupling: str
         shutil.rmtree(toml.parent, ignore_errors=True)
         if own_dir:
             shutil.rmtree(folder, ignore_errors=True)
-    every = int(round(h / sim.time_step))
-    pick = np.arange(co.time.size) * every
+    # communication points kept: all, or every output_step (a whole number of exchanges)
+    stride = 1 if sim.output_step is None else max(1, int(round(sim.output_step / h)))
+    keep = np.arange(0, co.time.size, stride)
+    pick = keep * int(round(h / sim.time_step))          # the matching internal steps of the fields
     return RunResult(
-        preset=preset, dropper_model=sim.dropper_model, time=co.time, position=co.position,
-        contact_force=co.contact_force, head_height=co.head_height, wire_height=co.wire_height,
+        preset=preset, dropper_model=sim.dropper_model, time=co.time[keep], position=co.position[keep],
+        contact_force=co.contact_force[keep], head_height=co.head_height[keep], wire_height=co.wire_height[keep],
         dropper_force=fields["dropper_force"][pick], support_uplift=fields["support_uplift"][pick],
         support_force=fields["support_force"][pick], slack_droppers=fields["slack_droppers"][pick],
-        pantograph=co.head_height[:, None], dropper_x=fields["dropper_x"], dropper_span=fields["dropper_span"],
+        pantograph=co.head_height[keep, None], dropper_x=fields["dropper_x"], dropper_span=fields["dropper_span"],
         dropper_index=fields["dropper_index"], dropper_static_force=fields["dropper_static_force"],
         support_x=fields["support_x"], wall_time=co.wall_time,
         info={"solver": "co-simulation", "coupling": coupling, "exchange_period": h, "iterations": iterations})

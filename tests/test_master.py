@@ -39,11 +39,30 @@ def test_iterated_jacobi_equals_gauss_seidel():
     assert np.abs(iterated - gs).max() < 1e-9 * gs.max()
 
 
-def test_explicit_coupling_is_worse_than_implicit():
+def test_explicit_coupling_is_worse_than_implicit_and_iterations_help_it():
     preset = short_line(**CASE)
     mono = MonolithicSolver(preset).run().contact_force
-    explicit = _run(preset, explicit=True)
-    assert np.abs(explicit - mono).max() > 100 * np.abs(_run(preset) - mono).max()
+    explicit = np.abs(_run(preset, explicit=True) - mono).max()
+    assert explicit > 100 * np.abs(_run(preset) - mono).max()
+    iterated = np.abs(_run(preset, explicit=True, iterations=3) - mono).max()
+    assert iterated < 0.5 * explicit
+
+
+def test_iterations_through_fmus_free_their_states(tmp_path):
+    """Rollback every exchange through fmpy: runs, and equals the direct ports' result."""
+    from master.cosim import FmuCatenary, FmuPantograph
+    from master.fmu import FmuInstance, build_fmus
+    preset = short_line(**{**CASE, "simulation.duration": 0.1})
+    path = tmp_path / "case.toml"
+    path.write_text(preset.to_toml())
+    fmus = build_fmus(tmp_path / "fmus")
+    sim = preset.simulation
+    with FmuInstance(fmus["PantocatCatenary"], "c") as c, FmuInstance(fmus["PantocatPantograph"], "p") as p:
+        res = cosimulate(FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)}),
+                         Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step,
+                         explicit=True, iterations=2)
+    direct = _run(preset, explicit=True, iterations=2)
+    assert np.abs(res.contact_force - direct).max() < 1e-9 * direct.max()
 
 
 def test_bad_coupling_is_refused():

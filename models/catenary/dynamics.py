@@ -101,7 +101,7 @@ class StepperBase:
         af = self.coef.alpha_f
         if af:
             self._scatter_corrections(rhs, self.lam, af)
-            np.add.at(rhs, self.load_dofs, af * self.load_values)
+            rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
         return rhs
 
     @property
@@ -272,12 +272,7 @@ class CatenaryStepper(StepperBase):
         self._element = element
 
     def _known_rhs(self) -> np.ndarray:
-        rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
-        af = self.coef.alpha_f
-        if af:
-            self._scatter_corrections(rhs, self.lam, af)
-            rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
-        return rhs
+        return self._add_previous_loads(self._mk @ (self._rhs_coef @ self._state).ravel())
 
     def predict(self, position: float) -> tuple[float, float]:
         """Start the step to t_{n+1}, when the pantograph is at ``position`` (m).
@@ -393,13 +388,7 @@ class ReferenceStepper(StepperBase):
                                 self.w, self._position, contact_law, self.tol, self.max_iter)
 
     def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
-        k_eq = stiffness / (1.0 + stiffness * head_compliance)
-
-        def law(z_wire: float) -> tuple[float, float]:
-            gap = head_free - z_wire
-            return (k_eq * gap, -k_eq) if gap > 0 else (0.0, 0.0)
-
-        x, lam, force = self._iterate(law)
+        x, lam, force = self._iterate(penalty_law(head_free, head_compliance, stiffness))
         self._complete(x, lam, force)
         return force
 
@@ -455,12 +444,17 @@ def static_equilibrium(model: CatenaryModel, position: float, head_free: float, 
     ``head_compliance`` (m/N) per newton of contact force; penalty stiffness ``stiffness`` (N/m).
     Returns (x, λ, F): displacements from the unloaded static shape, element corrections, force.
     """
+    bl = model.bilinear
+    return newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
+                            1.0, position, penalty_law(head_free, head_compliance, stiffness))
+
+
+def penalty_law(head_free: float, head_compliance: float, stiffness: float):
+    """The penalty contact against a head that rests at ``head_free`` without contact and drops by
+    ``head_compliance`` per newton, as a function of the wire height: z_wire -> (F, dF/dz_wire)."""
     k_eq = stiffness / (1.0 + stiffness * head_compliance)
 
     def law(z_wire: float) -> tuple[float, float]:
         gap = head_free - z_wire
         return (k_eq * gap, -k_eq) if gap > 0 else (0.0, 0.0)
-
-    bl = model.bilinear
-    return newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
-                            1.0, position, law)
+    return law

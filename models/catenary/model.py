@@ -54,11 +54,6 @@ class BilinearElements:
     def n(self) -> int:
         return self.stiffness.size
 
-    def extension(self, q: np.ndarray) -> np.ndarray:
-        """δ = bᵀq for every element, shape (ne,)."""
-        safe = np.where(self.dofs >= 0, self.dofs, 0)
-        return np.einsum("ij,ij->i", q[safe] * (self.dofs >= 0), self.signs)
-
     def matrix(self, n: int) -> sp.csr_matrix:
         """B, the n × ne matrix whose columns are the directions b_e."""
         keep = self.dofs >= 0

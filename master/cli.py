@@ -144,6 +144,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from master.results import write_results
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
+    if args.monolithic and (args.exchange_period is not None or args.coupling != "gauss-seidel" or args.iterations):
+        raise UsageError("--exchange-period, --coupling and --iterations apply to the co-simulation, not --monolithic")
     progress = _progress(args.quiet)
     result, solver = _simulate(preset, args, progress)
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"

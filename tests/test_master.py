@@ -103,6 +103,7 @@ def test_cli_run_through_the_fmus(tmp_path):
     (["run", "--preset", "nowhere.toml"], "nowhere.toml"),
     (["run", "--exchange-period", "0.0013"], "exchange_period"),
     (["run", "--speed", "2000"], "simulation.duration"),
+    (["run", "--monolithic", "--coupling", "jacobi"], "--monolithic"),
 ])
 def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
     proc = _cli(*args, cwd=tmp_path)

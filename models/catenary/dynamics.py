@@ -21,6 +21,8 @@ it is the check of the fast scheme.
 """
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import lapack
@@ -104,11 +106,10 @@ class StepperBase:
             rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
         return rhs
 
-    @property
+    @cached_property
     def _b_matrix(self) -> sp.csr_matrix:
-        if not hasattr(self, "_b_cache"):
-            self._b_cache = self.bl.matrix(self.model.n_dof)
-        return self._b_cache
+        """B, the n × ne matrix of the element directions."""
+        return self.bl.matrix(self.model.n_dof)
 
     def _finish(self, x_new: np.ndarray, lam: np.ndarray, force: float, load_dofs: np.ndarray,
                 load_values: np.ndarray) -> None:

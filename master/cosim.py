@@ -59,7 +59,37 @@ class Vehicle:
         return self.roof(t) if self.roof else (0.0, 0.0)
 
 
-class DirectCatenary:
+class _DirectState:
+    """State save/restore of a port around an in-process slave (``self.slave``)."""
+
+    slave: CatenarySlave | PantographSlave
+
+    def get_state(self):
+        return self.slave.get_state()
+
+    def set_state(self, state) -> None:
+        self.slave.set_state(state)
+
+    def free_state(self, state) -> None:
+        pass
+
+
+class _FmuState:
+    """State save/restore of a port around an FMU instance (``self.fmu``)."""
+
+    fmu: object
+
+    def get_state(self):
+        return self.fmu.get_state()
+
+    def set_state(self, state) -> None:
+        self.fmu.set_state(state)
+
+    def free_state(self, state) -> None:
+        self.fmu.free_state(state)
+
+
+class DirectCatenary(_DirectState):
     """A :class:`CatenarySlave` behind the port protocol (no FMI)."""
 
     def __init__(self, slave: CatenarySlave):
@@ -76,17 +106,8 @@ class DirectCatenary:
         return {"wire_height": s.wire_height, "wire_velocity": s.wire_velocity,
                 "predicted_height": s.predicted_height, "compliance": s.compliance}
 
-    def get_state(self):
-        return self.slave.get_state()
 
-    def set_state(self, state) -> None:
-        self.slave.set_state(state)
-
-    def free_state(self, state) -> None:
-        pass
-
-
-class DirectPantograph:
+class DirectPantograph(_DirectState):
     """A :class:`PantographSlave` behind the port protocol (no FMI)."""
 
     def __init__(self, slave: PantographSlave):
@@ -101,15 +122,6 @@ class DirectPantograph:
 
     def outputs(self) -> dict[str, float]:
         return {"contact_force": self.slave.force, "head_height": self.slave.head_height}
-
-    def get_state(self):
-        return self.slave.get_state()
-
-    def set_state(self, state) -> None:
-        self.slave.set_state(state)
-
-    def free_state(self, state) -> None:
-        pass
 
 
 @dataclass
@@ -196,7 +208,7 @@ def direct_ports(preset: Preset, dropper_model: str | None = None) -> tuple[Dire
 CATENARY_OUTPUTS = ["wire_height", "wire_velocity", "predicted_height", "compliance"]
 
 
-class FmuCatenary:
+class FmuCatenary(_FmuState):
     """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
 
     INPUTS = ["position", "speed", "contact_force"]
@@ -217,17 +229,8 @@ class FmuCatenary:
     def outputs(self) -> dict[str, float]:
         return dict(zip(CATENARY_OUTPUTS, self.fmu.get_reals_by_ref(self._out)))
 
-    def get_state(self):
-        return self.fmu.get_state()
 
-    def set_state(self, state) -> None:
-        self.fmu.set_state(state)
-
-    def free_state(self, state) -> None:
-        self.fmu.free_state(state)
-
-
-class FmuPantograph:
+class FmuPantograph(_FmuState):
     """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
 
     INPUTS = ["wire_height", "wire_velocity", "predicted_height", "wire_compliance",
@@ -254,12 +257,3 @@ class FmuPantograph:
     def outputs(self) -> dict[str, float]:
         f, z = self.fmu.get_reals_by_ref(self._out)
         return {"contact_force": f, "head_height": z}
-
-    def get_state(self):
-        return self.fmu.get_state()
-
-    def set_state(self, state) -> None:
-        self.fmu.set_state(state)
-
-    def free_state(self, state) -> None:
-        self.fmu.free_state(state)

@@ -49,9 +49,11 @@ def default_section(span_length: float, n_spans: int, start: float, end: float) 
 
 
 def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray,
-                       section: tuple[float, float]) -> dict[str, float]:
-    """Statistics of the 0–20 Hz contact force within ``section`` (m) (see the module docstring)."""
-    filtered = lowpass(force, float(time[1] - time[0]))
+                       section: tuple[float, float], filtered: np.ndarray | None = None) -> dict[str, float]:
+    """Statistics of the 0–20 Hz contact force within ``section`` (m) (see the module docstring);
+    ``filtered`` is the force already passed through :func:`lowpass`, when the caller has it."""
+    if filtered is None:
+        filtered = lowpass(force, float(time[1] - time[0]))
     sel = (position >= section[0]) & (position <= section[1])
     if not sel.any():
         raise ParameterError("section", section, "the pantograph never runs within the analysis section")
@@ -62,9 +64,11 @@ def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray
             "loss_pct": float(100.0 * np.mean(force[sel] <= 0.0))}
 
 
-def span_statistics(time, position, force, span_length: float, n_spans: int) -> list[dict[str, Any]]:
+def span_statistics(time, position, force, span_length: float, n_spans: int,
+                    filtered: np.ndarray | None = None) -> list[dict[str, Any]]:
     """Mean, σ, max and min of the 0–20 Hz contact force in every span the pantograph crossed whole."""
-    filtered = lowpass(force, float(time[1] - time[0]))
+    if filtered is None:
+        filtered = lowpass(force, float(time[1] - time[0]))
     out = []
     for s in range(n_spans):
         lo, hi = s * span_length, (s + 1) * span_length
@@ -135,9 +139,10 @@ def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
     for j, d in enumerate(droppers):
         d.update(span=int(series["dropper_span"][j]), index=int(series["dropper_index"][j]),
                  x=float(series["dropper_x"][j]))
+    filtered = lowpass(f, float(t[1] - t[0]))
     return {"analysis_section_m": [float(section[0]), float(section[1])],
-            "contact_force": contact_statistics(t, x, f, section),
+            "contact_force": contact_statistics(t, x, f, section, filtered),
             "uplift_at_support_max": uplift_max,
             "supports": per_support,
-            "spans": span_statistics(t, x, f, span_length, n_spans),
+            "spans": span_statistics(t, x, f, span_length, n_spans, filtered),
             "droppers": droppers}

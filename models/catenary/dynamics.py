@@ -34,6 +34,11 @@ from models.integrators import GeneralizedAlpha
 from models.lcp import _gesv, solve_lcp
 
 
+def _extension(vec: np.ndarray, dofs: np.ndarray, signs: np.ndarray) -> np.ndarray:
+    """Σ signs·vec[dofs] per element (two gathers: faster than a sparse product here)."""
+    return vec[..., dofs[:, 0]] * signs[:, 0] + vec[..., dofs[:, 1]] * signs[:, 1]
+
+
 class StepperBase:
     """State and bookkeeping shared by the fast and the reference steppers.
 
@@ -69,8 +74,7 @@ class StepperBase:
     # ---- element forces -------------------------------------------------------------------------
     def _ext(self, vec: np.ndarray) -> np.ndarray:
         """δ = Bᵀvec for every piecewise-linear element (last axis of ``vec`` is the DOF axis)."""
-        return (vec[..., self._bl_dofs[:, 0]] * self._bl_signs[:, 0]
-                + vec[..., self._bl_dofs[:, 1]] * self._bl_signs[:, 1])
+        return _extension(vec, self._bl_dofs, self._bl_signs)
 
     def _scatter_corrections(self, rhs: np.ndarray, lam: np.ndarray, weight: float) -> None:
         """rhs −= weight·B·λ, touching only the elements with λ ≠ 0."""
@@ -203,10 +207,8 @@ class CatenaryStepper(StepperBase):
         self._zero_m = np.zeros(m)
 
     def _ext_nl(self, vec: np.ndarray) -> np.ndarray:
-        """Bᵀvec for the switching elements; ``vec`` of shape (n,) or (3, n) (two gathers: faster
-        than the sparse product here)."""
-        return (vec[..., self._nl_dofs[:, 0]] * self._nl_signs[:, 0]
-                + vec[..., self._nl_dofs[:, 1]] * self._nl_signs[:, 1])
+        """Bᵀvec for the switching elements; ``vec`` of shape (n,) or (3, n)."""
+        return _extension(vec, self._nl_dofs, self._nl_signs)
 
     def _bind(self) -> None:
         self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]

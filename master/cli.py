@@ -54,6 +54,62 @@ def _parse_value(text: str) -> object:
         return text
 
 
+def _add_cluster_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, help="worker processes of the embedded local Dask cluster "
+                                                    "(default: one per core)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="use the existing Dask cluster at ADDRESS "
+                                                               "(e.g. tcp://10.0.0.5:8786) instead")
+    parser.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
+
+
+def _split_list(text: str) -> list[str]:
+    """Split ``a,b,[c,d]`` at the commas outside brackets."""
+    items, depth, cur = [], 0, ""
+    for ch in text:
+        if ch == "," and depth == 0:
+            items.append(cur)
+            cur = ""
+            continue
+        depth += ch in "[{" 
+        depth -= ch in "]}"
+        cur += ch
+    items.append(cur)
+    return [i.strip() for i in items if i.strip()]
+
+
+def _list_option(name: str, tokens: list[str] | None) -> list[object]:
+    values = [_parse_value(v) for tok in tokens or [] for v in _split_list(tok)]
+    if tokens is not None and not values:
+        raise UsageError(f"--{name}: no values given")
+    return values
+
+
+def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
+    """The swept parameters (dotted name -> values) from --dropper, --speed and --set."""
+    values: dict[str, list[object]] = {}
+    if args.dropper:
+        models = _list_option("dropper", args.dropper)
+        for m in models:
+            if m not in ("rod", "beam", "spring"):
+                raise UsageError(f"--dropper {m!r}: choose from rod, beam, spring")
+        values["simulation.dropper_model"] = models
+    if args.speed:
+        speeds = _list_option("speed", args.speed)
+        for v in speeds:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise UsageError(f"--speed {v!r}: expected a number in km/h")
+        values["simulation.speed_kmh"] = [float(v) for v in speeds]
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise UsageError(f"--set {item!r}: expected NAME=V1,V2,...")
+        if name in values:
+            raise UsageError(f"--set {name}: given twice")
+        values[name] = _list_option(f"set {name}", [text])
+    return values
+
+
 def _add_case_options(parser: argparse.ArgumentParser) -> None:
     """The options that pick and change the simulated case (shared by run and export-ssp)."""
     parser.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
@@ -98,6 +154,22 @@ def build_parser() -> argparse.ArgumentParser:
     ssp = sub.add_parser("export-ssp", help="write an SSP 1.0 file with the three FMUs, connected and parametrized")
     _add_case_options(ssp)
     ssp.add_argument("--out", type=Path, default=Path("pantocat.ssp"), help="SSP file (default: pantocat.ssp)")
+    sw = sub.add_parser("sweep", help="run the cross product of parameter lists on Dask, one results folder "
+                                      "per case and a summary table")
+    sw.add_argument("--preset", nargs="+", default=["seed-350"], metavar="PRESET",
+                    help="preset names or TOML files (default: seed-350)")
+    sw.add_argument("--dropper", nargs="+", metavar="MODEL", help="dropper models, e.g. rod,beam,spring")
+    sw.add_argument("--speed", nargs="+", metavar="KMH", help="train speeds, km/h, e.g. 250,300,350")
+    sw.add_argument("--set", action="append", default=[], metavar="NAME=V1,V2,...",
+                    help="values of any preset parameter, e.g. catenary.droppers.spring_stiffness=1.5e6,2.1e6")
+    sw.add_argument("--duration", type=float, help="simulated time of every case, s (default: the preset's)")
+    sw.add_argument("--time-step", type=float, help="integration time step of every case, s")
+    _add_cluster_options(sw)
+    sw.add_argument("--out", type=Path, default=Path("results") / "sweep",
+                    help="sweep folder: summary.csv and cases/ (default: results/sweep); "
+                         "an earlier sweep there is resumed")
+    sw.add_argument("--section", type=_section, metavar="START:END", help="analysis section in m (as for run)")
+    sw.add_argument("--quiet", action="store_true", help="print nothing but errors and the final line")
     build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs")
     build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")
     build.add_argument("--force", action="store_true", help="rebuild even when up to date")
@@ -223,6 +295,56 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep_progress(quiet: bool):
+    tty = sys.stderr.isatty()
+    start = time.perf_counter()
+
+    def show(done: int, total: int, row) -> None:
+        elapsed = time.perf_counter() - start
+        if row is None:
+            if done and not quiet:
+                print(f"resuming: {done} of {total} cases already done", file=sys.stderr)
+            return
+        if quiet:
+            return
+        if tty:
+            width = 30
+            n = int(width * done / total)
+            sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {done}/{total} cases  {elapsed:6.1f} s")
+            if row["status"] != "ok":
+                sys.stderr.write(f"\n  {row['case']}: FAILED: {row['error']}\n")
+            if done >= total:
+                sys.stderr.write("\n")
+        else:
+            status = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
+            sys.stderr.write(f"[{done}/{total}] {row['case']}: {status} ({elapsed:.1f} s)\n")
+        sys.stderr.flush()
+    return show
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from master.sweep import TABLE, cross_product, run_sweep
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
+    common: dict[str, object] = {}
+    if args.duration is not None:
+        common["simulation.duration"] = args.duration
+    if args.time_step is not None:
+        common["simulation.time_step"] = args.time_step
+    presets = [p for tok in args.preset for p in _split_list(tok)]
+    cases = cross_product(presets, _sweep_values(args), common)
+    outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir, args.section,
+                        _sweep_progress(args.quiet))
+    n_ok = sum(1 for c in cases if outcome.table.done(c))
+    print(f"{n_ok} of {len(cases)} cases done ({len(outcome.skipped)} from before, {len(outcome.ran)} run now "
+          f"in {outcome.wall_s:.1f} s), {len(outcome.failed)} failed; table: {args.out / TABLE}")
+    for key in outcome.failed:
+        print(f"  failed: {key}: {outcome.table.rows[key]['error']}", file=sys.stderr)
+    return 0 if not outcome.failed else 1
+
+
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
@@ -262,7 +384,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
-                    "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report}
+                    "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
+                    "sweep": cmd_sweep}
         return commands[args.command](args)
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)

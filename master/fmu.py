@@ -100,13 +100,16 @@ class FmuInstance:
     Values are read and written by variable name; log messages are kept in ``messages``.
     """
 
-    def __init__(self, path: Path, instance_name: str):
+    def __init__(self, path: Path, instance_name: str, unzip_dir: str | Path | None = None):
+        """``unzip_dir``: the FMU already extracted there (kept on close), e.g. once per worker
+        process of a sweep; by default the FMU is extracted to a temporary folder removed on close."""
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
         from fmpy.fmi2 import defaultCallbacks
         self.path = Path(path)
         self.md = read_model_description(str(self.path))
-        self._dir = extract(str(self.path))
+        self._own_dir = unzip_dir is None
+        self._dir = extract(str(self.path)) if self._own_dir else str(unzip_dir)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages: list[str] = []
@@ -180,7 +183,8 @@ class FmuInstance:
                 self._release_handle()
         finally:
             self._instantiated = False
-            shutil.rmtree(self._dir, ignore_errors=True)
+            if self._own_dir:
+                shutil.rmtree(self._dir, ignore_errors=True)
 
     def _release_handle(self) -> None:
         """Release our handle on the FMU's library too, so that it unloads now, as fmpy intends,

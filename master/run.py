@@ -27,22 +27,28 @@ def check_exchange_period(preset: Preset, exchange_period: float | None) -> floa
 
 def run_fmus(preset: Preset, exchange_period: float | None = None, coupling: str = "gauss-seidel",
              iterations: int = 0, explicit: bool = False, build_dir: Path = DEFAULT_BUILD_DIR,
-             fields_dir: Path | None = None, progress: Callable[[int, int], None] | None = None) -> RunResult:
+             fields_dir: Path | None = None, progress: Callable[[int, int], None] | None = None,
+             unzip_dirs: dict[str, str] | None = None) -> RunResult:
     """Build the FMUs if needed, co-simulate ``preset`` and collect the results.
 
     The catenary FMU writes every internal step's dropper forces and support quantities to
     ``fields_dir`` (a temporary folder unless given); the result holds them at the communication
-    points."""
+    points. ``unzip_dirs`` maps FMU names to folders where they are already extracted (see
+    :class:`master.fmu.FmuInstance`)."""
     h = check_exchange_period(preset, exchange_period)
-    paths = build_fmus(build_dir)
+    if unzip_dirs is None:
+        paths = build_fmus(build_dir)
+    else:                           # already built and extracted by the caller
+        paths = {name: Path(build_dir) / f"{name}.fmu" for name in unzip_dirs}
     sim = preset.simulation
     own_dir = fields_dir is None
     folder = Path(tempfile.mkdtemp(prefix="pantocat-fields-")) if own_dir else Path(fields_dir)
     toml = Path(tempfile.mkdtemp(prefix="pantocat-preset-")) / "preset.toml"
     toml.write_text(preset.to_toml(), encoding="utf-8")
     try:
-        with FmuInstance(paths["PantocatCatenary"], "catenary") as cat_fmu, \
-                FmuInstance(paths["PantocatPantograph"], "pantograph") as pan_fmu:
+        dirs = unzip_dirs or {}
+        with FmuInstance(paths["PantocatCatenary"], "catenary", dirs.get("PantocatCatenary")) as cat_fmu, \
+                FmuInstance(paths["PantocatPantograph"], "pantograph", dirs.get("PantocatPantograph")) as pan_fmu:
             catenary = FmuCatenary(cat_fmu, {"preset": str(toml), "dropper_model": sim.dropper_model,
                                              "results_folder": str(folder)})
             pantograph = FmuPantograph(pan_fmu, {"preset": str(toml)})

@@ -119,6 +119,14 @@ def _lookup(record: Any, dotted: str) -> Any:
     return record
 
 
+def check_parameter_name(preset: Preset, dotted: str) -> None:
+    """Raise ParameterError unless ``dotted`` names a parameter of ``preset``."""
+    try:
+        _lookup(preset, dotted)
+    except AttributeError:
+        raise ParameterError(dotted, None, "unknown parameter") from None
+
+
 def available_presets() -> list[str]:
     """Names of the presets shipped with the package."""
     return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml"))

@@ -337,7 +337,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     cases = cross_product(presets, _sweep_values(args), common)
     outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir, args.section,
                         _sweep_progress(args.quiet))
-    n_ok = sum(1 for c in cases if outcome.table.done(c))
+    n_ok = sum(1 for c in cases if outcome.table.done(c.key))
     print(f"{n_ok} of {len(cases)} cases done ({len(outcome.skipped)} from before, {len(outcome.ran)} run now "
           f"in {outcome.wall_s:.1f} s), {len(outcome.failed)} failed; table: {args.out / TABLE}")
     for key in outcome.failed:

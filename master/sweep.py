@@ -214,8 +214,9 @@ class SweepTable:
                     table.rows[row["case"]] = row
         return table
 
-    def done(self, case: Case) -> bool:
-        row = self.rows.get(case.key)
+    def done(self, key: str) -> bool:
+        """Whether case ``key`` finished: status ok, and its results folder is there."""
+        row = self.rows.get(key)
         return (row is not None and row.get("status") == "ok"
                 and (self.path.parent / str(row.get("results", "")) / "summary.json").is_file())
 
@@ -271,8 +272,8 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     build = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     table = SweepTable.load(out / TABLE)
     order = [c.key for c in cases]
-    todo = [c for c in cases if not table.done(c)]
-    skipped = [c.key for c in cases if table.done(c)]
+    todo = [c for c in cases if not table.done(c.key)]
+    skipped = [c.key for c in cases if table.done(c.key)]
     start = time.perf_counter()
     if progress:
         progress(len(skipped), len(cases), None)

@@ -1,0 +1,132 @@
+"""Sweeps on Dask: the case list, the table, a two-worker local cluster, a failing case kept
+apart, and resuming an interrupted sweep."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from master.sweep import Case, SweepTable, cross_product, run_sweep
+from models.params import ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+# tiny cases: 0.3 s of the seed line, the analysis section starting where the pantograph starts
+TINY = {"simulation.duration": 0.3, "simulation.start_position": 90.0}
+
+
+def _cli(*args, **kw):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "master", *args], cwd=ROOT, capture_output=True, text=True,
+                          env=env, timeout=600, **kw)
+
+
+def _read(path: Path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_cross_product_order_repeats_and_names():
+    cases = cross_product(["seed-350"], {"simulation.dropper_model": ["rod", "beam", "rod"],
+                                         "simulation.speed_kmh": [250.0, 300.0]}, TINY)
+    assert [dict(c.changes)["simulation.dropper_model"] for c in cases] == ["rod", "rod", "beam", "beam"]
+    assert [dict(c.changes)["simulation.speed_kmh"] for c in cases] == [250.0, 300.0, 250.0, 300.0]
+    assert len({c.key for c in cases}) == 4
+    # the key does not depend on how a number was written, and names the case
+    a = Case.make("seed-350", {"simulation.speed_kmh": 350, **TINY})
+    b = Case.make("seed-350", {"simulation.speed_kmh": 350.0, **TINY})
+    assert a.key == b.key and a.key.startswith("seed-350_350")
+    assert Case.make("seed-350", {"simulation.speed_kmh": 300.0}).key != a.key
+    with pytest.raises(ParameterError, match="catenary.droppers.stiffness"):
+        cross_product(["seed-350"], {"catenary.droppers.stiffness": [1.0]})
+
+
+def test_table_rewrites_atomically_and_keeps_order(tmp_path):
+    table = SweepTable(tmp_path / "summary.csv")
+    table.record({"case": "b", "status": "ok", "contact_mean_N": 1.5}, ["a", "b"])
+    table.record({"case": "a", "status": "failed", "error": "boom"}, ["a", "b"])
+    rows = _read(tmp_path / "summary.csv")
+    assert [r["case"] for r in rows] == ["a", "b"]
+    assert rows[0]["error"] == "boom" and float(rows[1]["contact_mean_N"]) == 1.5
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["summary.csv"]     # no temporary left
+    again = SweepTable.load(tmp_path / "summary.csv")
+    assert again.rows["a"]["status"] == "failed"
+    # "ok" counts as done only while the case's results folder is there
+    assert again.rows["b"]["status"] == "ok" and not again.done("b")
+    (tmp_path / "cases" / "b").mkdir(parents=True)
+    (tmp_path / "cases" / "b" / "summary.json").write_text("{}")
+    again.rows["b"]["results"] = "cases/b"
+    assert again.done("b") and not again.done("a") and not again.done("c")
+
+
+def test_two_worker_sweep_keeps_a_failing_case_apart_and_resumes(tmp_path):
+    from master.run import run_fmus
+    out = tmp_path / "sweep"
+    values = {"simulation.speed_kmh": [250.0, 350.0], "catenary.droppers.spring_stiffness": [2.1e6, -1.0]}
+    cases = cross_product(["seed-350"], values, TINY)
+    seen = []
+    outcome = run_sweep(cases, out, workers=2, progress=lambda d, n, row: seen.append((d, n)))
+    assert seen[0] == (0, 4) and seen[-1] == (4, 4)
+    rows = {r["case"]: r for r in _read(out / "summary.csv")}
+    assert len(rows) == 4
+    bad = [c for c in cases if dict(c.changes)["catenary.droppers.spring_stiffness"] < 0]
+    good = [c for c in cases if c not in bad]
+    assert sorted(outcome.failed) == sorted(c.key for c in bad)
+    for c in bad:
+        assert rows[c.key]["status"] == "failed"
+        assert "catenary.droppers.spring_stiffness" in rows[c.key]["error"]
+    for c in good:
+        row = rows[c.key]
+        assert row["status"] == "ok" and row["error"] == ""
+        summary = json.loads((out / row["results"] / "summary.json").read_text())
+        assert float(row["contact_mean_N"]) == summary["contact_force"]["mean"]
+        assert float(row["cpu_s"]) > 0
+    # the worker ran the case it was given: same result as a direct run of that preset
+    ref = run_fmus(good[1].resolve())
+    with __import__("numpy").load(out / rows[good[1].key]["results"] / "timeseries.npz") as data:
+        assert abs(data["contact_force"] - ref.contact_force).max() < 1e-9
+    assert float(rows[good[1].key]["speed_kmh"]) == 350.0
+    # a second sweep over the same folder runs only what is not done yet
+    again = run_sweep(cases, out, workers=1)
+    assert sorted(again.skipped) == sorted(c.key for c in good)
+    assert sorted(again.ran) == sorted(c.key for c in bad) and sorted(again.failed) == sorted(again.ran)
+
+
+def test_interrupted_sweep_resumes_from_its_table(tmp_path):
+    out = tmp_path / "sweep"
+    args = ["sweep", "--speed", "200,250,300,350", "--duration", "0.3", "--set", "simulation.start_position=90",
+            "--workers", "1", "--out", str(out)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "master", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    table = out / "summary.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and proc.poll() is None:
+        if table.is_file() and any(r["status"] == "ok" for r in _read(table)):
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    done_before = [r["case"] for r in _read(table) if r["status"] == "ok"]
+    assert 1 <= len(done_before) < 4, "the sweep was not interrupted"
+    res = _cli(*args)
+    assert res.returncode == 0, res.stderr
+    rows = _read(table)
+    assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+    assert f"resuming: {len(done_before)} of 4 cases already done" in res.stderr
+    assert f"({len(done_before)} from before, {4 - len(done_before)} run now" in res.stdout
+
+
+def test_sweep_cli_user_mistakes():
+    res = _cli("sweep", "--set", "catenary.nothing=1,2", "--out", "/nonexistent/never")
+    assert res.returncode == 2 and "catenary.nothing" in res.stderr and "Traceback" not in res.stderr
+    res = _cli("sweep", "--dropper", "rod,cable")
+    assert res.returncode == 2 and "'cable'" in res.stderr
+    res = _cli("sweep", "--speed", "fast")
+    assert res.returncode == 2 and "--speed" in res.stderr
+    assert not Path("/nonexistent/never").exists()

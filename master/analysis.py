@@ -120,6 +120,13 @@ class ResultsFolder:
         return cls(path, series, inputs, summary)
 
     @property
+    def preset(self):
+        """The run's resolved preset (:class:`models.presets.Preset`)."""
+        from models.params import from_mapping
+        from models.presets import Preset
+        return from_mapping(Preset, self.inputs)
+
+    @property
     def span_length(self) -> float:
         return float(self.inputs["catenary"]["line"]["span_length"])
 

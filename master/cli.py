@@ -6,6 +6,7 @@ Heavy modules are imported inside the commands, so ``--help`` is instant.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 import time
@@ -170,6 +171,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "an earlier sweep there is resumed")
     sw.add_argument("--section", type=_section, metavar="START:END", help="analysis section in m (as for run)")
     sw.add_argument("--quiet", action="store_true", help="print nothing but errors and the final line")
+    st = sub.add_parser("study", help="reproduce the seed paper's dropper-model study (sections 3-4) with an "
+                                      "HTML report, dropper fatigue spectra included")
+    st.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
+    st.add_argument("--speeds", nargs="+", metavar="KMH", help="speeds, km/h (default: 250,300,350,400)")
+    st.add_argument("--kid", nargs="+", metavar="N_PER_M",
+                    help="spring dropper stiffnesses of the k_id study, N/m (default: 1e6,1.5e6,2.1e6,2.5e6,3e6)")
+    st.add_argument("--duration", type=float, help="simulated time per case, s (default: the preset's)")
+    st.add_argument("--wohler-exponent", type=float, default=5.0,
+                    help="S-N curve exponent m of the damage index (default: 5, an assumption)")
+    _add_cluster_options(st)
+    st.add_argument("--out", type=Path, default=Path("results") / "study",
+                    help="study folder (default: results/study); an earlier study there is resumed")
+    st.add_argument("--quiet", action="store_true", help="print nothing but errors and the final line")
     build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs")
     build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")
     build.add_argument("--force", action="store_true", help="rebuild even when up to date")
@@ -345,6 +359,45 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if not outcome.failed else 1
 
 
+def _numbers(name: str, tokens: list[str] | None, positive: bool = True) -> list[float] | None:
+    if tokens is None:
+        return None
+    values = _list_option(name, tokens)
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (positive and not v > 0):
+            raise UsageError(f"--{name} {v!r}: expected numbers > 0")
+    return [float(v) for v in values]
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from master import study
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    if args.workers is not None and args.scheduler:
+        raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
+    if not args.wohler_exponent > 0:
+        raise UsageError(f"--wohler-exponent {args.wohler_exponent}: must be > 0")
+    from models.presets import load_preset
+    load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
+    cfg = study.StudyConfig(preset=args.preset,
+                            speeds=tuple(dict.fromkeys(_numbers("speeds", args.speeds) or study.SPEEDS)),
+                            k_id=tuple(dict.fromkeys(_numbers("kid", args.kid) or study.K_ID)),
+                            duration=args.duration, exponent=args.wohler_exponent)
+    try:
+        report = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
+                                 _sweep_progress(args.quiet))
+    except study.StudyError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    comp = json.loads((args.out / "study.json").read_text(encoding="utf-8"))["comparison"]
+    if not args.quiet:
+        for row in comp:
+            print(f"{row['verdict']:8s} {row['topic']}: paper {row['paper']}; ours {row['ours']}")
+    n_diff = sum(1 for r in comp if r["verdict"] != "agrees")
+    print(f"{len(comp) - n_diff} of {len(comp)} findings agree with the paper's; report: {report}")
+    return 0
+
+
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
@@ -385,7 +438,7 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
                     "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
-                    "sweep": cmd_sweep}
+                    "sweep": cmd_sweep, "study": cmd_study}
         return commands[args.command](args)
     except UsageError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -146,6 +146,17 @@ def _worker_unzip_dirs(build_dir: str) -> dict[str, str]:
     return dirs
 
 
+def warm_up(build_dir: str) -> None:
+    """Import the run's modules, extract the FMUs and load their libraries once, so that a case's
+    CPU and wall times do not depend on whether it was its worker's first."""
+    from master.fmu import FmuInstance
+    import master.results  # noqa: F401
+    import master.run  # noqa: F401
+    for name, folder in _worker_unzip_dirs(build_dir).items():
+        with FmuInstance(Path(build_dir) / f"{name}.fmu", "warm-up", folder):
+            pass
+
+
 def run_case(case: Case, out: str, build_dir: str, section: tuple[float, float] | None = None) -> dict[str, Any]:
     """Run one case through the FMUs and write its results folder; returns its table row.
     Errors are caught and returned in the row (``status = failed``)."""
@@ -283,6 +294,10 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
         build_fmus(build)
         with _client(workers, scheduler, len(todo)) as client:
             from distributed import as_completed
+            try:
+                client.run(warm_up, str(build))
+            except Exception as err:               # the cases will fail, each with its own error
+                logging.getLogger(__name__).warning("warming up the workers failed: %s", _one_line(err))
             futures = {client.submit(run_case, c, str(out), str(build), section, key=f"pantocat-{c.key}",
                                      pure=False): c for c in todo}
             for fut in as_completed(futures):

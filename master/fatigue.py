@@ -1,0 +1,57 @@
+"""Dropper fatigue: rainflow cycle counting (ASTM E1049-85, the ``rainflow`` package) of force
+histories, load spectra and a Miner damage index.
+
+The damage index of a history is D = Σ nᵢ·ΔFᵢᵐ (Miner's rule with a Basquin S–N curve of exponent m;
+the curve's constant cancels when droppers and models are compared), and its damage-equivalent
+range ΔF_eq = D^(1/m) is the range of one constant-amplitude cycle doing the same damage: the
+quantity to rank droppers by. The exponent is an assumption of the user's (default 5, a common
+value for copper-alloy wire in bending–tension); ranges below ``min_range`` are dropped as noise.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+DEFAULT_EXPONENT = 5.0
+
+
+def cycles(series: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rainflow cycles of ``series``: (ranges, counts), counts 1 for full and 0.5 for half cycles."""
+    import rainflow
+    out = np.array([(rng, count) for rng, _mean, count, _i, _j in rainflow.extract_cycles(np.asarray(series, float))],
+                   dtype=float).reshape(-1, 2)
+    return out[:, 0], out[:, 1]
+
+
+def spectrum(ranges: np.ndarray, counts: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Cycles per range bin (``edges`` in N)."""
+    hist, _ = np.histogram(ranges, bins=edges, weights=counts)
+    return hist
+
+
+def exceedance(ranges: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The cumulative spectrum: for each range, the number of cycles of at least that range
+    (ranges in decreasing order)."""
+    order = np.argsort(ranges)[::-1]
+    return ranges[order], np.cumsum(counts[order])
+
+
+def damage(ranges: np.ndarray, counts: np.ndarray, exponent: float = DEFAULT_EXPONENT) -> float:
+    """Miner damage index Σ nᵢ·ΔFᵢᵐ (N^m; relative: the S–N constant is left out)."""
+    return float(np.sum(counts * ranges ** exponent))
+
+
+def dropper_fatigue(forces: np.ndarray, exponent: float = DEFAULT_EXPONENT,
+                    min_range: float = 1.0) -> list[dict[str, Any]]:
+    """Per column of ``forces`` (time × droppers): cycle count, largest range, damage index and
+    damage-equivalent range ΔF_eq = D^(1/m), over cycles of at least ``min_range`` N."""
+    out = []
+    for j in range(forces.shape[1]):
+        r, c = cycles(forces[:, j])
+        keep = r >= min_range
+        r, c = r[keep], c[keep]
+        d = damage(r, c, exponent)
+        out.append({"cycles": float(c.sum()), "max_range": float(r.max()) if r.size else 0.0,
+                    "damage": d, "equivalent_range": d ** (1.0 / exponent) if d > 0 else 0.0})
+    return out

@@ -1,0 +1,521 @@
+"""The seed paper's study (sections 3–4), reproduced on the ``seed-350`` line: dropper loads and
+contact force of the rod, beam and spring dropper models across speeds, the spring model's
+sensitivity to its stiffness k_id, CPU time per model, and the droppers' fatigue spectra.
+
+The cases run as a sweep (:mod:`master.sweep`: Dask, resumable) into ``OUT/runs``; the analysis
+writes ``OUT/study.json`` and ``OUT/report.html`` with the figures in ``OUT/figures``.
+
+Definitions (the paper does not state its own):
+
+* dropper loads are compared after the same 0–20 Hz low-pass as the contact force: the raw
+  impact peaks after slackening are not converged in mesh or time step (docs/convergence.md), their
+  0–20 Hz content is;
+* the relative difference of a model to the rod model at a dropper is (X_model − X_rod) / |X_rod|
+  of the mean load or of the maximum load over the run; "maximum relative difference" is that of
+  the maximum load;
+* the contact-force difference between models is the largest relative difference of the mean, σ
+  and maximum of the 0–20 Hz force over the analysis section.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from master import fatigue
+from master.analysis import ResultsFolder, lowpass
+from master.sweep import Case, run_sweep
+
+MODELS = ("rod", "beam", "spring")
+SPEEDS = (250.0, 300.0, 350.0, 400.0)
+K_NAME = "catenary.droppers.spring_stiffness"
+#: spring stiffnesses of the k_id study, N/m (the paper's Figure 8 spans about 1000–3000 kN/m)
+K_ID = (1.0e6, 1.5e6, 2.1e6, 2.5e6, 3.0e6)
+SPAN = 3                     # the paper's measured span; its droppers are numbered 1–5 from the left
+MIDDLE = 3                   # the validation dropper: the middle one of span 3
+#: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
+PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 1452.0, ("beam", 300.0): 2538.0,
+             ("rod", 350.0): 1444.0, ("beam", 350.0): 2545.0, ("rod", 400.0): 1467.0, ("beam", 400.0): 2724.0}
+
+
+class StudyError(RuntimeError):
+    """The study could not be completed (e.g. some cases failed)."""
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    preset: str = "seed-350"
+    speeds: tuple[float, ...] = SPEEDS
+    k_id: tuple[float, ...] = K_ID
+    duration: float | None = None           # None: the preset's
+    exponent: float = fatigue.DEFAULT_EXPONENT
+
+    @property
+    def reference_speed(self) -> float:
+        """The speed of the paper's single-speed figures (350 km/h, or the closest one given)."""
+        return min(self.speeds, key=lambda v: abs(v - 350.0))
+
+    def cases(self) -> dict[tuple[str, float, float | None], Case]:
+        """(model, speed, k_id or None for the preset's) -> case."""
+        common = {} if self.duration is None else {"simulation.duration": self.duration}
+        out: dict[tuple[str, float, float | None], Case] = {}
+        for model in MODELS:
+            for v in self.speeds:
+                out[(model, v, None)] = Case.make(self.preset, {**common, "simulation.dropper_model": model,
+                                                                "simulation.speed_kmh": float(v)})
+        from models.presets import load_preset
+        preset_k = load_preset(self.preset).catenary.droppers.spring_stiffness
+        for k in self.k_id:
+            if preset_k is not None and math.isclose(k, preset_k, rel_tol=1e-12):   # the preset's own value
+                out[("spring", self.reference_speed, k)] = out[("spring", self.reference_speed, None)]
+                continue
+            out[("spring", self.reference_speed, k)] = Case.make(self.preset, {
+                **common, "simulation.dropper_model": "spring", "simulation.speed_kmh": self.reference_speed,
+                K_NAME: float(k)})
+        return out
+
+
+def rel(a: float, b: float) -> float:
+    """Relative difference of ``a`` to ``b``, %."""
+    return 100.0 * (a - b) / abs(b) if b != 0 else float("nan")
+
+
+@dataclass
+class Run:
+    """One finished case, with its dropper forces filtered to 0–20 Hz."""
+
+    folder: ResultsFolder
+    cpu_s: float
+    filtered: np.ndarray = field(repr=False)
+
+    @classmethod
+    def load(cls, path: Path, cpu_s: float) -> "Run":
+        res = ResultsFolder.load(path)
+        s = res.series
+        dt = float(s["time"][1] - s["time"][0])
+        return cls(res, cpu_s, lowpass(s["dropper_force"], dt) if s["dropper_force"].shape[0] > 30
+                   else s["dropper_force"].astype(float))
+
+    def column(self, span: int, index: int) -> int:
+        s = self.folder.series
+        hit = np.flatnonzero((s["dropper_span"] == span) & (s["dropper_index"] == index))
+        if not hit.size:
+            raise StudyError(f"no dropper {index} in span {span}")
+        return int(hit[0])
+
+    def dropper(self, index: int, span: int = SPAN) -> np.ndarray:
+        return self.filtered[:, self.column(span, index)]
+
+    def dropper_stats(self, index: int, span: int = SPAN) -> dict[str, float]:
+        f = self.dropper(index, span)
+        return {"mean": float(f.mean()), "max": float(f.max()), "min": float(f.min())}
+
+    @property
+    def contact(self) -> dict[str, float]:
+        return self.folder.summary["contact_force"]
+
+
+def run_study(cfg: StudyConfig, out: Path, workers: int | None = None, scheduler: str | None = None,
+              build_dir: Path | None = None, progress: Callable | None = None) -> Path:
+    """Run (or resume) the study's cases and write its report; returns the report's path."""
+    out = Path(out)
+    cases = cfg.cases()
+    outcome = run_sweep(list(dict.fromkeys(cases.values())), out / "runs", workers, scheduler, build_dir, None, progress)
+    failed = [k for k in outcome.failed]
+    if failed:
+        errors = "; ".join(f"{k}: {outcome.table.rows[k].get('error', '')}" for k in failed[:3])
+        raise StudyError(f"{len(failed)} of {len(cases)} cases failed ({errors}); "
+                         f"see {out / 'runs' / 'summary.csv'}, and run the study again to retry them")
+    runs = {}
+    for key, case in cases.items():
+        row = outcome.table.rows[case.key]
+        runs[key] = Run.load(out / "runs" / row["results"], float(row["cpu_s"]))
+    results = analyse(cfg, runs)
+    (out / "study.json").write_text(json.dumps(results, indent=2, default=float) + "\n", encoding="utf-8")
+    figs = draw_figures(cfg, runs, results, out / "figures")
+    return write_study_report(cfg, results, figs, out)
+
+
+# --- analysis ---------------------------------------------------------------------------------------
+
+def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) -> dict[str, Any]:
+    v0 = cfg.reference_speed
+    speeds = list(cfg.speeds)
+    base = {(m, v): runs[(m, v, None)] for m in MODELS for v in speeds}
+    n_droppers = int(base[("rod", v0)].folder.series["dropper_index"].max())
+    out: dict[str, Any] = {"config": {"preset": cfg.preset, "speeds_kmh": speeds, "k_id_N_per_m": list(cfg.k_id),
+                                      "reference_speed_kmh": v0, "span": SPAN, "wohler_exponent": cfg.exponent,
+                                      "duration_s": base[("rod", v0)].folder.summary["timing"]["simulated_s"]}}
+    # Figures 4-5: the middle dropper of span 3, three models, reference speed
+    mid = {m: base[(m, v0)].dropper_stats(MIDDLE) for m in MODELS}
+    out["middle_dropper"] = {m: {**mid[m], "mean_vs_rod_pct": rel(mid[m]["mean"], mid["rod"]["mean"]),
+                                 "max_vs_rod_pct": rel(mid[m]["max"], mid["rod"]["max"])} for m in MODELS}
+    # Figure 6: contact force of the three models at every speed
+    contact = {}
+    for v in speeds:
+        r = base[("rod", v)].contact
+        row = {}
+        for m in MODELS:
+            c = base[(m, v)].contact
+            diffs = {q: rel(c[q], r[q]) for q in ("mean", "std", "max")}
+            row[m] = {"mean": c["mean"], "std": c["std"], "max": c["max"], "min": c["min"],
+                      "loss_pct": c["loss_pct"], "vs_rod_pct": diffs,
+                      "max_abs_diff_pct": max(abs(d) for d in diffs.values())}
+        contact[str(v)] = row
+    out["contact_force"] = contact
+    # Figure 7: the five droppers of span 3 at the reference speed
+    out["span_droppers"] = {
+        str(i): {m: {**base[(m, v0)].dropper_stats(i),
+                     "max_vs_rod_pct": rel(base[(m, v0)].dropper_stats(i)["max"], base[("rod", v0)].dropper_stats(i)["max"]),
+                     "mean_vs_rod_pct": rel(base[(m, v0)].dropper_stats(i)["mean"], base[("rod", v0)].dropper_stats(i)["mean"])}
+                 for m in MODELS} for i in range(1, n_droppers + 1)}
+    # the rods' own axial stiffness EA/L, to set beside k_id
+    from models.catenary.model import CatenaryModel
+    first = base[("rod", v0)].folder
+    model = CatenaryModel(first.preset.catenary, "rod")
+    k_rod = model.dropper_axial_stiffness()
+    out["span_dropper_rods"] = {
+        i: {"length_m": float(model.shape.dropper_length[base[("rod", v0)].column(SPAN, int(i))]),
+            "axial_stiffness_N_per_m": float(k_rod[base[("rod", v0)].column(SPAN, int(i))])}
+        for i in out["span_droppers"]}
+    # Figure 8: the spring model's stiffness at droppers 2 and 3
+    kid = {}
+    for i in (2, 3):
+        rod = base[("rod", v0)].dropper_stats(i)
+        kid[str(i)] = {f"{k:g}": {**runs[("spring", v0, k)].dropper_stats(i),
+                                   "max_vs_rod_pct": rel(runs[("spring", v0, k)].dropper_stats(i)["max"], rod["max"])}
+                       for k in cfg.k_id}
+    out["k_id"] = kid
+    # Figures 9-11: speed at droppers 3 and 4
+    sp = {}
+    for i in (3, 4):
+        sp[str(i)] = {str(v): {m: {**base[(m, v)].dropper_stats(i),
+                                  "max_vs_rod_pct": rel(base[(m, v)].dropper_stats(i)["max"],
+                                                        base[("rod", v)].dropper_stats(i)["max"])}
+                               for m in MODELS} for v in speeds}
+    out["speed_droppers"] = sp
+    # Table 1: CPU time
+    out["cpu_time_s"] = {m: {str(v): base[(m, v)].cpu_s for v in speeds} for m in MODELS}
+    # fatigue: every dropper inside the analysis section, every model, every speed
+    out["fatigue"] = {}
+    for v in speeds:
+        per_model = {}
+        for m in MODELS:
+            run = base[(m, v)]
+            s = run.folder.series
+            lo, hi = run.folder.summary["analysis_section_m"]
+            inside = np.flatnonzero((s["dropper_x"] >= lo) & (s["dropper_x"] <= hi))
+            fat = fatigue.dropper_fatigue(run.filtered[:, inside], cfg.exponent)
+            per_model[m] = [{"span": int(s["dropper_span"][j]), "index": int(s["dropper_index"][j]),
+                             "x": float(s["dropper_x"][j]), **f} for j, f in zip(inside, fat)]
+        out["fatigue"][str(v)] = per_model
+    out["comparison"] = compare_with_paper(cfg, out)
+    return out
+
+
+def _fmt_pct(x: float) -> str:
+    return f"{x:+.1f} %" if math.isfinite(x) else "n/a"
+
+
+def compare_with_paper(cfg: StudyConfig, res: dict[str, Any]) -> list[dict[str, str]]:
+    """Each finding of the paper (REFERENCE-DATA.md §4 and the paper's text) beside ours, with a
+    plain verdict and the criterion it was judged by."""
+    rows: list[dict[str, str]] = []
+    speeds = [str(v) for v in cfg.speeds]
+    v0 = str(cfg.reference_speed)
+
+    def add(topic, paper, ours, agrees, criterion):
+        rows.append({"topic": topic, "paper": paper, "ours": ours,
+                     "verdict": "agrees" if agrees else "DIFFERS", "criterion": criterion})
+
+    worst = max(res["contact_force"][v][m]["max_abs_diff_pct"] for v in speeds for m in ("beam", "spring"))
+    add("contact force, three models (Fig. 6)", "agree within 1.5 % at 250–400 km/h",
+        f"largest difference to rod in mean, σ or max: {worst:.2f} %", worst <= 1.5, "ours ≤ 1.5 %")
+
+    mid = res["middle_dropper"]
+    add("validation dropper (span 3, middle; Figs. 4–5)",
+        "beam and rod within 3.6 % of measurement, spring up to 9.2 % (mean and max load)",
+        f"beam vs rod: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['beam']['max_vs_rod_pct'])}; "
+        f"spring vs rod: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['spring']['max_vs_rod_pct'])}",
+        abs(mid["beam"]["max_vs_rod_pct"]) <= 3.6 and abs(mid["beam"]["mean_vs_rod_pct"]) <= 3.6,
+        "no measurement is available to us: beam vs rod within 3.6 %")
+
+    bvr = max(abs(res["speed_droppers"][i][v]["beam"]["max_vs_rod_pct"]) for i in ("3", "4") for v in speeds)
+    add("beam vs rod at droppers 3 and 4 (Figs. 9–10)", "within 2.1 % at 250–400 km/h",
+        f"largest difference of the maximum load: {bvr:.2f} %", bvr <= 2.1, "ours ≤ 2.1 %")
+
+    svr = [max(abs(res["speed_droppers"][i][v]["spring"]["max_vs_rod_pct"]) for i in ("3", "4")) for v in speeds]
+    rising = all(b >= a for a, b in zip(svr, svr[1:]))
+    add("spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h",
+        ", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr)),
+        rising and svr[-1] > svr[0], "ours rises with speed (the paper's figures are not matched one by one)")
+
+    kid = res["k_id"]
+    k_ref = min(cfg.k_id, key=lambda k: abs(k - 2.1e6))
+    d3 = kid["3"][f"{k_ref:g}"]["max_vs_rod_pct"]
+    near = [abs(kid["3"][f"{k:g}"]["max_vs_rod_pct"]) for k in cfg.k_id if abs(k - 2.1e6) <= 1.0e6]
+    add("spring stiffness, dropper 3 (Fig. 8b)",
+        "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
+        f"{d3:+.1f} % at {k_ref / 1e3:g} kN/m; largest within ±1000 kN/m {max(near):.1f} %",
+        max(near) < 10.0, "ours below 10 % within ±1000 kN/m")
+    if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
+        a, b = kid["2"]["1.5e+06"]["max_vs_rod_pct"], kid["2"]["3e+06"]["max_vs_rod_pct"]
+        add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
+            f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m", abs(a) > 2 * abs(b) and abs(a) >= 20.0,
+            "ours: strongly sensitive (≥ 20 % at 1500 kN/m and more than twice the 3000 kN/m difference)")
+
+    sd = res["span_droppers"]
+    ends = [abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd)))]
+    middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
+    add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
+        "spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd),
+        min(ends) > middle, "ours: both end droppers further off than the middle one")
+
+    cpu = res["cpu_time_s"]
+    ratio = [cpu["beam"][v] / cpu["rod"][v] for v in speeds]
+    paper_ratio = [PAPER_CPU[("beam", float(v))] / PAPER_CPU[("rod", float(v))] for v in speeds
+                   if ("rod", float(v)) in PAPER_CPU]
+    rod0 = cpu["rod"][v0]
+    dur = res["config"]["duration_s"]
+    add("CPU time (Table 1)", f"rod 1444 s for 8 s at 350 km/h; beam/rod {min(paper_ratio):.2f}–{max(paper_ratio):.2f}"
+        if paper_ratio else "rod 1444 s for 8 s at 350 km/h",
+        f"rod {rod0:.1f} s for {dur:g} s at {float(v0):g} km/h; beam/rod {min(ratio):.2f}–{max(ratio):.2f}",
+        all(r > 1.0 for r in ratio), "ours: beam costs more than rod (the paper's ratio is not expected: different solver)")
+    return rows
+
+
+# --- figures ----------------------------------------------------------------------------------------
+
+COLORS = {"rod": "C0", "beam": "C1", "spring": "C2"}
+
+
+def _window(run: Run, spans: tuple[int, int] = (SPAN - 1, SPAN + 2)) -> np.ndarray:
+    """Samples while the pantograph is within spans ``spans`` (1-based, inclusive start)."""
+    L = run.folder.span_length
+    x = run.folder.series["position"]
+    sel = (x >= (spans[0] - 1) * L) & (x <= spans[1] * L)
+    return sel if sel.sum() > 10 else np.ones_like(x, dtype=bool)
+
+
+def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict[str, Path]:
+    from master.report import _plt
+    plt = _plt()
+    out.mkdir(parents=True, exist_ok=True)
+    v0 = cfg.reference_speed
+    speeds = list(cfg.speeds)
+    base = {(m, v): runs[(m, v, None)] for m in MODELS for v in speeds}
+    paths: dict[str, Path] = {}
+
+    def save(fig, name):
+        paths[name] = out / f"{name}.png"
+        fig.tight_layout()
+        fig.savefig(paths[name], dpi=100)
+        plt.close(fig)
+
+    def dropper_axes(ax, runs_by_label, index, title):
+        for label, run, color in runs_by_label:
+            sel = _window(run)
+            t = run.folder.series["time"][sel]
+            ax.plot(t, run.dropper(index)[sel], lw=1.0, color=color, label=label)
+        ax.set(title=title, xlabel="time (s)", ylabel="dropper force 0–20 Hz (N)")
+        ax.legend(fontsize=7)
+
+    # Figure 4
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, sharey=True)
+    for ax, m in zip(axes, MODELS):
+        run = base[(m, v0)]
+        sel = _window(run)
+        t = run.folder.series["time"][sel]
+        j = run.column(SPAN, MIDDLE)
+        ax.plot(t, run.folder.series["dropper_force"][sel, j], lw=0.5, color="0.7", label="raw")
+        ax.plot(t, run.filtered[sel, j], lw=1.2, color=COLORS[m], label="0–20 Hz")
+        ax.set(title=f"{m} model", ylabel="force (N)")
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"Fig. 4: middle dropper of span {SPAN}, {v0:g} km/h")
+    save(fig, "fig4_middle_dropper")
+
+    # Figure 5
+    mid = res["middle_dropper"]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, q in zip(axes, ("mean", "max")):
+        vals = [mid[m][q] for m in MODELS]
+        bars = ax.bar(MODELS, vals, color=[COLORS[m] for m in MODELS])
+        for b, m in zip(bars, MODELS):
+            ax.annotate(_fmt_pct(mid[m][f"{q}_vs_rod_pct"]) if m != "rod" else "reference",
+                        (b.get_x() + b.get_width() / 2, b.get_height()), ha="center", va="bottom", fontsize=8)
+        ax.set(title=f"{q} load (0–20 Hz), vs rod", ylabel="N")
+    fig.suptitle(f"Fig. 5: middle dropper of span {SPAN}, {v0:g} km/h")
+    save(fig, "fig5_dropper_statistics")
+
+    # Figure 6
+    n = len(speeds)
+    fig, axes = plt.subplots(math.ceil(n / 2), min(n, 2), figsize=(11, 3.2 * math.ceil(n / 2)), squeeze=False)
+    for ax, v in zip(axes.flat, speeds):
+        for m in MODELS:
+            s = base[(m, v)].folder.series
+            ax.plot(s["position"], lowpass(s["contact_force"], float(s["time"][1] - s["time"][0])),
+                    lw=0.9, color=COLORS[m], label=m)
+        ax.set(title=f"{v:g} km/h", xlabel="position (m)", ylabel="contact force 0–20 Hz (N)")
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle("Fig. 6: contact force of the three dropper models")
+    save(fig, "fig6_contact_force")
+
+    # Figure 7
+    n_d = len(res["span_droppers"])
+    fig, axes = plt.subplots(n_d, 1, figsize=(10, 2.4 * n_d), sharex=True)
+    for ax, i in zip(np.atleast_1d(axes), range(1, n_d + 1)):
+        dropper_axes(ax, [(m, base[(m, v0)], COLORS[m]) for m in MODELS], i, f"dropper {i}")
+    fig.suptitle(f"Fig. 7: the droppers of span {SPAN}, {v0:g} km/h")
+    save(fig, "fig7_span_droppers")
+
+    # Figure 8
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7))
+    cmap = plt.get_cmap("viridis")
+    for row, i in enumerate((3, 2)):
+        items = [("rod", base[("rod", v0)], "k")] + [
+            (f"spring {k / 1e3:g} kN/m", runs[("spring", v0, k)], cmap(q / max(1, len(cfg.k_id) - 1)))
+            for q, k in enumerate(cfg.k_id)]
+        dropper_axes(axes[row, 0], items, i, f"dropper {i}: time histories")
+        d = [res["k_id"][str(i)][f"{k:g}"]["max_vs_rod_pct"] for k in cfg.k_id]
+        axes[row, 1].plot([k / 1e3 for k in cfg.k_id], d, "o-", color="C2")
+        axes[row, 1].axhline(0, color="0.6", lw=0.8)
+        axes[row, 1].set(title=f"dropper {i}: max load, spring vs rod", xlabel="k_id (kN/m)",
+                         ylabel="relative difference (%)")
+    fig.suptitle(f"Fig. 8: spring stiffness k_id, {v0:g} km/h")
+    save(fig, "fig8_spring_stiffness")
+
+    # Figures 9 and 10
+    for fig_no, i in ((9, 3), (10, 4)):
+        fig, axes = plt.subplots(math.ceil(n / 2), min(n, 2), figsize=(11, 3.2 * math.ceil(n / 2)), squeeze=False)
+        for ax, v in zip(axes.flat, speeds):
+            dropper_axes(ax, [(m, base[(m, v)], COLORS[m]) for m in MODELS], i, f"{v:g} km/h")
+        for ax in list(axes.flat)[n:]:
+            ax.set_visible(False)
+        fig.suptitle(f"Fig. {fig_no}: dropper {i} of span {SPAN} at each speed")
+        save(fig, f"fig{fig_no}_dropper{i}_speeds")
+
+    # Figure 11
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, ls in (("3", "-"), ("4", "--")):
+        for m in ("spring", "beam"):
+            ax.plot(speeds, [res["speed_droppers"][i][str(v)][m]["max_vs_rod_pct"] for v in speeds], ls, marker="o",
+                    color=COLORS[m], label=f"{m} vs rod, dropper {i}")
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set(title="Fig. 11: maximum load, relative difference to rod", xlabel="speed (km/h)", ylabel="%")
+    ax.legend(fontsize=8)
+    save(fig, "fig11_speed_differences")
+
+    # fatigue: spectra of span 3 at the reference speed, equivalent range along the line
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for m in MODELS:
+        run = base[(m, v0)]
+        for i, ls in ((1, ":"), (MIDDLE, "-")):
+            r, c = fatigue.cycles(run.dropper(i))
+            keep = r >= 1.0
+            rr, cc = fatigue.exceedance(r[keep], c[keep])
+            if rr.size:
+                axes[0].step(cc, rr, where="post", ls=ls, color=COLORS[m], label=f"{m}, dropper {i}")
+        fat = res["fatigue"][str(v0)][m]
+        axes[1].plot([d["x"] for d in fat], [d["equivalent_range"] for d in fat], ".-", color=COLORS[m], label=m, lw=0.8)
+    axes[0].set(xscale="log", title=f"Load spectra, span {SPAN} ({v0:g} km/h)", xlabel="cycles ≥ range",
+                ylabel="force range (N)")
+    axes[0].legend(fontsize=7)
+    axes[1].set(title=f"Damage-equivalent range per dropper (m = {cfg.exponent:g})", xlabel="dropper position (m)",
+                ylabel="ΔF_eq (N)")
+    axes[1].legend(fontsize=7)
+    save(fig, "fatigue")
+    return paths
+
+
+# --- report ------------------------------------------------------------------------------------------
+
+def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Path], out: Path) -> Path:
+    from master.report import STYLE, _table
+    v0 = cfg.reference_speed
+    speeds = [str(v) for v in cfg.speeds]
+    rel_img = {k: p.relative_to(out).as_posix() for k, p in figs.items()}
+    img = lambda k, alt: f"<img src='{rel_img[k]}' alt='{html.escape(alt)}'>"  # noqa: E731
+    comp = res["comparison"]
+    differs = [r for r in comp if r["verdict"] != "agrees"]
+    cmp_rows = "".join(
+        f"<tr><td style='text-align:left'>{html.escape(r['topic'])}</td><td style='text-align:left'>{html.escape(r['paper'])}</td>"
+        f"<td style='text-align:left'>{html.escape(r['ours'])}</td>"
+        f"<td class='{'pass' if r['verdict'] == 'agrees' else 'fail'}'>{r['verdict']}</td>"
+        f"<td style='text-align:left'>{html.escape(r['criterion'])}</td></tr>" for r in comp)
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>Dropper model study</title>{STYLE}</head><body>",
+             "<h1>Dropper models: the seed paper's study, reproduced</h1>",
+             f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {res['config']['duration_s']:g} s simulated per case, speeds "
+             f"{', '.join(f'{float(v):g}' for v in speeds)} km/h, spring stiffness k_id "
+             f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h. Dropper loads are compared after a "
+             "0–20 Hz low-pass; relative differences are to the rod model, of the mean or of the maximum load over the run. "
+             "The paper compares with measurements we do not have; where it does, we compare with our rod model.</p>",
+             "<h2>Our findings beside the paper's</h2>",
+             (f"<p class='fail'>{len(differs)} of {len(comp)} findings differ from the paper's: "
+              + "; ".join(html.escape(r["topic"]) for r in differs) + ".</p>") if differs
+             else f"<p class='pass'>All {len(comp)} findings agree with the paper's.</p>",
+             "<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
+             f"{cmp_rows}</table>",
+             "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
+             img("fig5_dropper_statistics", "fig 5"),
+             _table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)"],
+                    [[m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"]]
+                     for m, d in res["middle_dropper"].items()]),
+             "<h2>Contact force (Fig. 6)</h2>", img("fig6_contact_force", "fig 6"),
+             _table(["speed (km/h)", "model", "mean (N)", "σ (N)", "max (N)", "min (N)", "loss (%)",
+                     "mean vs rod (%)", "σ vs rod (%)", "max vs rod (%)"],
+                    [[float(v), m, d["mean"], d["std"], d["max"], d["min"], d["loss_pct"], d["vs_rod_pct"]["mean"],
+                      d["vs_rod_pct"]["std"], d["vs_rod_pct"]["max"]]
+                     for v in speeds for m, d in res["contact_force"][v].items()]),
+             f"<h2>The droppers of span {SPAN} (Fig. 7)</h2>", img("fig7_span_droppers", "fig 7"),
+             _table(["dropper", "model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)"],
+                    [[int(i), m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"]]
+                     for i, row in res["span_droppers"].items() for m, d in row.items()]),
+             "<p>The rods' own axial stiffness EA/L, beside the spring model's k_id:</p>",
+             _table(["dropper", "length (m)", "rod EA/L (kN/m)"],
+                    [[int(i), d["length_m"], d["axial_stiffness_N_per_m"] / 1e3] for i, d in res["span_dropper_rods"].items()]),
+             "<h2>Spring stiffness k_id (Fig. 8)</h2>", img("fig8_spring_stiffness", "fig 8"),
+             _table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)"],
+                    [[int(i), float(k) / 1e3, d["max"], d["max_vs_rod_pct"]]
+                     for i, row in res["k_id"].items() for k, d in row.items()]),
+             "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"), img("fig10_dropper4_speeds", "fig 10"),
+             img("fig11_speed_differences", "fig 11"),
+             _table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)"],
+                    [[int(i), float(v), m, d["max"], d["max_vs_rod_pct"]]
+                     for i, per_v in res["speed_droppers"].items() for v, row in per_v.items() for m, d in row.items()]),
+             "<h2>CPU time (Table 1)</h2>",
+             "<p>Ours: CPU time of the worker process for the whole case (model build, static start, FMU "
+             "co-simulation, results), one case per core. The paper's: MATLAB ode15s, 8 s simulated.</p>",
+             _table(["speed (km/h)", "rod, ours (s)", "beam, ours (s)", "spring, ours (s)", "beam/rod, ours",
+                     "rod, paper (s)", "beam, paper (s)", "beam/rod, paper"],
+                    [[float(v), res["cpu_time_s"]["rod"][v], res["cpu_time_s"]["beam"][v], res["cpu_time_s"]["spring"][v],
+                      res["cpu_time_s"]["beam"][v] / res["cpu_time_s"]["rod"][v],
+                      PAPER_CPU.get(("rod", float(v)), float("nan")), PAPER_CPU.get(("beam", float(v)), float("nan")),
+                      PAPER_CPU.get(("beam", float(v)), float("nan")) / PAPER_CPU.get(("rod", float(v)), float("nan"))]
+                     for v in speeds]),
+             "<h2>Dropper fatigue</h2>",
+             f"<p>Rainflow cycles (ASTM E1049-85) of every dropper's 0–20 Hz force inside the analysis section; "
+             f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, damage-equivalent "
+             "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>",
+             img("fatigue", "fatigue"), _fatigue_table(res, speeds, _table),
+             "</body></html>"]
+    path = out / "report.html"
+    path.write_text("\n".join(parts), encoding="utf-8")
+    return path
+
+
+def _fatigue_table(res: dict[str, Any], speeds: list[str], table) -> str:
+    rows = []
+    for v in speeds:
+        for m, fat in res["fatigue"][v].items():
+            top = sorted(fat, key=lambda d: d["damage"], reverse=True)[:3]
+            rows.append([float(v), m, *[f"span {d['span']} d{d['index']}: ΔF_eq {d['equivalent_range']:.0f} N, "
+                                        f"{d['cycles']:.0f} cycles" for d in top]])
+    return table(["speed (km/h)", "model", "most damaged", "second", "third"], rows)

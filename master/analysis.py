@@ -29,12 +29,13 @@ SLACK_FRACTION = 1e-6
 
 def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -> np.ndarray:
     """Zero-phase Butterworth low-pass (order 4, applied forward and backward) of a uniformly
-    sampled signal; ``sample_time`` in s, ``cutoff`` in Hz."""
+    sampled signal, along its first axis (time × channels for several); ``sample_time`` in s,
+    ``cutoff`` in Hz."""
     fs = 1.0 / sample_time
     if cutoff >= 0.5 * fs:
         raise ValueError(f"cutoff {cutoff} Hz is not below the Nyquist frequency {0.5 * fs} Hz")
     sos = butter(FILTER_ORDER, cutoff, fs=fs, output="sos")
-    return sosfiltfilt(sos, signal)
+    return sosfiltfilt(sos, signal, axis=0)
 
 
 def default_section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float]:

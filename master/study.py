@@ -38,6 +38,10 @@ K_NAME = "catenary.droppers.spring_stiffness"
 K_ID = (1.0e6, 1.5e6, 2.1e6, 2.5e6, 3.0e6)
 SPAN = 3                     # the paper's measured span; its droppers are numbered 1–5 from the left
 MIDDLE = 3                   # the validation dropper: the middle one of span 3
+#: the start of a run excites a transient that decays over about five spans (seen in the fatigue
+#: figure: the droppers' equivalent range levels off past there); position-in-span statistics
+#: leave out the spans this close to the start
+STEADY_SPANS = 6
 #: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
 PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 1452.0, ("beam", 300.0): 2538.0,
              ("rod", 350.0): 1444.0, ("beam", 350.0): 2545.0, ("rod", 400.0): 1467.0, ("beam", 400.0): 2724.0}
@@ -112,8 +116,16 @@ class Run:
         return self.filtered[:, self.column(span, index)]
 
     def dropper_stats(self, index: int, span: int = SPAN) -> dict[str, float]:
+        """Mean, max and min of the 0–20 Hz force, and the raw (unfiltered) maximum."""
         f = self.dropper(index, span)
-        return {"mean": float(f.mean()), "max": float(f.max()), "min": float(f.min())}
+        raw = self.folder.series["dropper_force"][:, self.column(span, index)]
+        return {"mean": float(f.mean()), "max": float(f.max()), "min": float(f.min()), "raw_max": float(raw.max())}
+
+    def versus(self, ref: "Run", index: int, span: int = SPAN) -> dict[str, float]:
+        """:meth:`dropper_stats` with the relative differences to the same dropper of ``ref``, %."""
+        a, b = self.dropper_stats(index, span), ref.dropper_stats(index, span)
+        return {**a, "mean_vs_rod_pct": rel(a["mean"], b["mean"]), "max_vs_rod_pct": rel(a["max"], b["max"]),
+                "raw_max_vs_rod_pct": rel(a["raw_max"], b["raw_max"])}
 
     @property
     def contact(self) -> dict[str, float]:
@@ -152,9 +164,7 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
                                       "reference_speed_kmh": v0, "span": SPAN, "wohler_exponent": cfg.exponent,
                                       "duration_s": base[("rod", v0)].folder.summary["timing"]["simulated_s"]}}
     # Figures 4-5: the middle dropper of span 3, three models, reference speed
-    mid = {m: base[(m, v0)].dropper_stats(MIDDLE) for m in MODELS}
-    out["middle_dropper"] = {m: {**mid[m], "mean_vs_rod_pct": rel(mid[m]["mean"], mid["rod"]["mean"]),
-                                 "max_vs_rod_pct": rel(mid[m]["max"], mid["rod"]["max"])} for m in MODELS}
+    out["middle_dropper"] = {m: base[(m, v0)].versus(base[("rod", v0)], MIDDLE) for m in MODELS}
     # Figure 6: contact force of the three models at every speed
     contact = {}
     for v in speeds:
@@ -170,34 +180,31 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     out["contact_force"] = contact
     # Figure 7: the five droppers of span 3 at the reference speed
     out["span_droppers"] = {
-        str(i): {m: {**base[(m, v0)].dropper_stats(i),
-                     "max_vs_rod_pct": rel(base[(m, v0)].dropper_stats(i)["max"], base[("rod", v0)].dropper_stats(i)["max"]),
-                     "mean_vs_rod_pct": rel(base[(m, v0)].dropper_stats(i)["mean"], base[("rod", v0)].dropper_stats(i)["mean"])}
-                 for m in MODELS} for i in range(1, n_droppers + 1)}
+        str(i): {m: base[(m, v0)].versus(base[("rod", v0)], i) for m in MODELS} for i in range(1, n_droppers + 1)}
     # the rods' own axial stiffness EA/L, to set beside k_id
     from models.catenary.model import CatenaryModel
     first = base[("rod", v0)].folder
     model = CatenaryModel(first.preset.catenary, "rod")
     k_rod = model.dropper_axial_stiffness()
-    out["span_dropper_rods"] = {
-        i: {"length_m": float(model.shape.dropper_length[base[("rod", v0)].column(SPAN, int(i))]),
-            "axial_stiffness_N_per_m": float(k_rod[base[("rod", v0)].column(SPAN, int(i))])}
-        for i in out["span_droppers"]}
+    d = first.preset.catenary.droppers
+    out["span_dropper_rods"] = {}
+    for i in out["span_droppers"]:
+        j = base[("rod", v0)].column(SPAN, int(i))
+        length = float(model.shape.dropper_length[j])
+        # the dropper's axial mode against its contact-wire clamp (the wire side held still): a
+        # lower bound of the frequency above which the dropper models can differ
+        mass = d.clamp_mass_contact + d.mass_per_length * length / 3.0
+        out["span_dropper_rods"][i] = {"length_m": length, "axial_stiffness_N_per_m": float(k_rod[j]),
+                                       "axial_frequency_hz": math.sqrt(k_rod[j] / mass) / (2 * math.pi)}
     # Figure 8: the spring model's stiffness at droppers 2 and 3
     kid = {}
     for i in (2, 3):
-        rod = base[("rod", v0)].dropper_stats(i)
-        kid[str(i)] = {f"{k:g}": {**runs[("spring", v0, k)].dropper_stats(i),
-                                   "max_vs_rod_pct": rel(runs[("spring", v0, k)].dropper_stats(i)["max"], rod["max"])}
-                       for k in cfg.k_id}
+        kid[str(i)] = {f"{k:g}": runs[("spring", v0, k)].versus(base[("rod", v0)], i) for k in cfg.k_id}
     out["k_id"] = kid
     # Figures 9-11: speed at droppers 3 and 4
     sp = {}
     for i in (3, 4):
-        sp[str(i)] = {str(v): {m: {**base[(m, v)].dropper_stats(i),
-                                  "max_vs_rod_pct": rel(base[(m, v)].dropper_stats(i)["max"],
-                                                        base[("rod", v)].dropper_stats(i)["max"])}
-                               for m in MODELS} for v in speeds}
+        sp[str(i)] = {str(v): {m: base[(m, v)].versus(base[("rod", v)], i) for m in MODELS} for v in speeds}
     out["speed_droppers"] = sp
     # Table 1: CPU time
     out["cpu_time_s"] = {m: {str(v): base[(m, v)].cpu_s for v in speeds} for m in MODELS}
@@ -214,8 +221,26 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
             per_model[m] = [{"span": int(s["dropper_span"][j]), "index": int(s["dropper_index"][j]),
                              "x": float(s["dropper_x"][j]), **f} for j, f in zip(inside, fat)]
         out["fatigue"][str(v)] = per_model
+    # the same by position in the span, averaged over the spans past the start transient
+    out["fatigue_by_position"] = {}
+    for v in speeds:
+        run = base[("rod", v)]
+        steady_from = float(run.folder.series["position"][0]) + STEADY_SPANS * run.folder.span_length
+        out["fatigue_by_position"][str(v)] = {
+            m: {str(i): _mean_or_nan([d["equivalent_range"] for d in out["fatigue"][str(v)][m]
+                                      if d["index"] == i and d["x"] >= steady_from])
+                for i in range(1, n_droppers + 1)} for m in MODELS}
+        out["fatigue_by_position"][str(v)]["steady_from_m"] = steady_from
     out["comparison"] = compare_with_paper(cfg, out)
     return out
+
+
+#: how the unfiltered peaks are quoted beside the 0–20 Hz figures the verdicts are based on
+RAW = "; raw peaks (not converged): "
+
+
+def _mean_or_nan(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
 
 
 def _fmt_pct(x: float) -> str:
@@ -241,18 +266,23 @@ def compare_with_paper(cfg: StudyConfig, res: dict[str, Any]) -> list[dict[str, 
     add("validation dropper (span 3, middle; Figs. 4–5)",
         "beam and rod within 3.6 % of measurement, spring up to 9.2 % (mean and max load)",
         f"beam vs rod: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['beam']['max_vs_rod_pct'])}; "
-        f"spring vs rod: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['spring']['max_vs_rod_pct'])}",
+        f"spring vs rod: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['spring']['max_vs_rod_pct'])}"
+        f"{RAW}beam {_fmt_pct(mid['beam']['raw_max_vs_rod_pct'])}, spring {_fmt_pct(mid['spring']['raw_max_vs_rod_pct'])}",
         abs(mid["beam"]["max_vs_rod_pct"]) <= 3.6 and abs(mid["beam"]["mean_vs_rod_pct"]) <= 3.6,
         "no measurement is available to us: beam vs rod within 3.6 %")
 
     bvr = max(abs(res["speed_droppers"][i][v]["beam"]["max_vs_rod_pct"]) for i in ("3", "4") for v in speeds)
+    bvr_raw = max(abs(res["speed_droppers"][i][v]["beam"]["raw_max_vs_rod_pct"]) for i in ("3", "4") for v in speeds)
     add("beam vs rod at droppers 3 and 4 (Figs. 9–10)", "within 2.1 % at 250–400 km/h",
-        f"largest difference of the maximum load: {bvr:.2f} %", bvr <= 2.1, "ours ≤ 2.1 %")
+        f"largest difference of the maximum load: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1, "ours ≤ 2.1 %")
 
     svr = [max(abs(res["speed_droppers"][i][v]["spring"]["max_vs_rod_pct"]) for i in ("3", "4")) for v in speeds]
+    svr_raw = [max(abs(res["speed_droppers"][i][v]["spring"]["raw_max_vs_rod_pct"]) for i in ("3", "4"))
+               for v in speeds]
     rising = all(b >= a for a, b in zip(svr, svr[1:]))
     add("spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h",
-        ", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr)),
+        ", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr))
+        + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw),
         rising and svr[-1] > svr[0], "ours rises with speed (the paper's figures are not matched one by one)")
 
     kid = res["k_id"]
@@ -261,19 +291,22 @@ def compare_with_paper(cfg: StudyConfig, res: dict[str, Any]) -> list[dict[str, 
     near = [abs(kid["3"][f"{k:g}"]["max_vs_rod_pct"]) for k in cfg.k_id if abs(k - 2.1e6) <= 1.0e6]
     add("spring stiffness, dropper 3 (Fig. 8b)",
         "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
-        f"{d3:+.1f} % at {k_ref / 1e3:g} kN/m; largest within ±1000 kN/m {max(near):.1f} %",
+        f"{d3:+.1f} % at {k_ref / 1e3:g} kN/m; largest within ±1000 kN/m {max(near):.1f} %"
+        f"{RAW}{kid['3'][f'{k_ref:g}']['raw_max_vs_rod_pct']:+.1f} % at {k_ref / 1e3:g} kN/m",
         max(near) < 10.0, "ours below 10 % within ±1000 kN/m")
     if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
         a, b = kid["2"]["1.5e+06"]["max_vs_rod_pct"], kid["2"]["3e+06"]["max_vs_rod_pct"]
         add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
-            f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m", abs(a) > 2 * abs(b) and abs(a) >= 20.0,
+            f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{kid['2']['1.5e+06']['raw_max_vs_rod_pct']:+.1f} %, "
+            f"{kid['2']['3e+06']['raw_max_vs_rod_pct']:+.1f} %", abs(a) > 2 * abs(b) and abs(a) >= 20.0,
             "ours: strongly sensitive (≥ 20 % at 1500 kN/m and more than twice the 3000 kN/m difference)")
 
     sd = res["span_droppers"]
     ends = [abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd)))]
     middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
     add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
-        "spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd),
+        "spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd)
+        + RAW + ", ".join(f"d{i} {sd[i]['spring']['raw_max_vs_rod_pct']:+.1f} %" for i in sd),
         min(ends) > middle, "ours: both end droppers further off than the middle one")
 
     cpu = res["cpu_time_s"]
@@ -462,12 +495,13 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
               + "; ".join(html.escape(r["topic"]) for r in differs) + ".</p>") if differs
              else f"<p class='pass'>All {len(comp)} findings agree with the paper's.</p>",
              "<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
-             f"{cmp_rows}</table>",
+             f"{cmp_rows}</table>", _why_paragraph(res),
              "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
              img("fig5_dropper_statistics", "fig 5"),
-             _table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)"],
-                    [[m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"]]
-                     for m, d in res["middle_dropper"].items()]),
+             _table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)", "raw max (N)",
+                     "raw max vs rod (%)"],
+                    [[m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"], d["raw_max"],
+                      d["raw_max_vs_rod_pct"]] for m, d in res["middle_dropper"].items()]),
              "<h2>Contact force (Fig. 6)</h2>", img("fig6_contact_force", "fig 6"),
              _table(["speed (km/h)", "model", "mean (N)", "σ (N)", "max (N)", "min (N)", "loss (%)",
                      "mean vs rod (%)", "σ vs rod (%)", "max vs rod (%)"],
@@ -475,20 +509,21 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
                       d["vs_rod_pct"]["std"], d["vs_rod_pct"]["max"]]
                      for v in speeds for m, d in res["contact_force"][v].items()]),
              f"<h2>The droppers of span {SPAN} (Fig. 7)</h2>", img("fig7_span_droppers", "fig 7"),
-             _table(["dropper", "model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)"],
-                    [[int(i), m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"]]
-                     for i, row in res["span_droppers"].items() for m, d in row.items()]),
+             _table(["dropper", "model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)",
+                     "raw max (N)", "raw max vs rod (%)"],
+                    [[int(i), m, d["mean"], d["max"], d["min"], d["mean_vs_rod_pct"], d["max_vs_rod_pct"], d["raw_max"],
+                      d["raw_max_vs_rod_pct"]] for i, row in res["span_droppers"].items() for m, d in row.items()]),
              "<p>The rods' own axial stiffness EA/L, beside the spring model's k_id:</p>",
              _table(["dropper", "length (m)", "rod EA/L (kN/m)"],
                     [[int(i), d["length_m"], d["axial_stiffness_N_per_m"] / 1e3] for i, d in res["span_dropper_rods"].items()]),
-             "<h2>Spring stiffness k_id (Fig. 8)</h2>", img("fig8_spring_stiffness", "fig 8"),
-             _table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)"],
-                    [[int(i), float(k) / 1e3, d["max"], d["max_vs_rod_pct"]]
+             "<h2>Spring stiffness k_id (Fig. 8)</h2>", _kid_paragraph(res), img("fig8_spring_stiffness", "fig 8"),
+             _table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
+                    [[int(i), float(k) / 1e3, d["max"], d["max_vs_rod_pct"], d["raw_max"], d["raw_max_vs_rod_pct"]]
                      for i, row in res["k_id"].items() for k, d in row.items()]),
              "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"), img("fig10_dropper4_speeds", "fig 10"),
              img("fig11_speed_differences", "fig 11"),
-             _table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)"],
-                    [[int(i), float(v), m, d["max"], d["max_vs_rod_pct"]]
+             _table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
+                    [[int(i), float(v), m, d["max"], d["max_vs_rod_pct"], d["raw_max"], d["raw_max_vs_rod_pct"]]
                      for i, per_v in res["speed_droppers"].items() for v, row in per_v.items() for m, d in row.items()]),
              "<h2>CPU time (Table 1)</h2>",
              "<p>Ours: CPU time of the worker process for the whole case (model build, static start, FMU "
@@ -505,10 +540,60 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, damage-equivalent "
              "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>",
              img("fatigue", "fatigue"), _fatigue_table(res, speeds, _table),
+             f"<p>The start of a run excites a transient that decays over about five spans (the right-hand figure): "
+             f"the droppers closest to the start see the largest cycles. By position in the span, averaged over the "
+             f"spans from {res['fatigue_by_position'][speeds[0]]['steady_from_m']:.0f} m on (steady running):</p>",
+             _fatigue_by_position_table(res, speeds, _table),
              "</body></html>"]
     path = out / "report.html"
     path.write_text("\n".join(parts), encoding="utf-8")
     return path
+
+
+def _why_paragraph(res: dict[str, Any]) -> str:
+    """What separates the models in our results, from the numbers of this study."""
+    filt, raw = [], []
+    for per_v in res["speed_droppers"].values():
+        for row in per_v.values():
+            for m in ("beam", "spring"):
+                filt.append(abs(row[m]["max_vs_rod_pct"]))
+                raw.append(abs(row[m]["raw_max_vs_rod_pct"]))
+    for row in res["span_droppers"].values():
+        for m in ("beam", "spring"):
+            filt.append(abs(row[m]["max_vs_rod_pct"]))
+            raw.append(abs(row[m]["raw_max_vs_rod_pct"]))
+    freq = min(d["axial_frequency_hz"] for d in res["span_dropper_rods"].values())
+    return (f"<p><b>Reading the verdicts.</b> In the 0–20 Hz band the three dropper models give the same dropper loads "
+            f"here, within {max(filt):.1f} % of the maximum load at every dropper and speed compared: a dropper's axial "
+            f"mode lies far above 20 Hz (about {freq:.0f} Hz for the rods of span {SPAN} against their contact-wire clamp), "
+            "so below it every model acts as the same tension-only link. The models do differ in the raw impact peaks "
+            f"after a dropper slackens (up to {max(raw):.0f} %), the content the paper's differences may come from; in our "
+            "model those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on "
+            "them. The paper's own line parameters, spring damping and output filtering are not given, which also "
+            "limits a one-to-one comparison.</p>")
+
+
+def _kid_paragraph(res: dict[str, Any]) -> str:
+    rods = [d["axial_stiffness_N_per_m"] for d in res["span_dropper_rods"].values()]
+    parts = []
+    for i, row in res["k_id"].items():
+        filt = [abs(d["max_vs_rod_pct"]) for d in row.values()]
+        raw = [abs(d["raw_max_vs_rod_pct"]) for d in row.values()]
+        parts.append(f"dropper {i}: 0–20 Hz maximum load within {max(filt):.1f} % of the rod's for every k_id run, "
+                     f"raw peaks within {max(raw):.0f} %")
+    ks = [float(k) for k in next(iter(res["k_id"].values()))]
+    return (f"<p>k_id from {min(ks) / 1e3:g} to {max(ks) / 1e3:g} kN/m: {'; '.join(parts)}. For scale, the rods of span "
+            f"{SPAN} have an axial stiffness EA/L of {min(rods) / 1e3:.0f}–{max(rods) / 1e3:.0f} kN/m.</p>")
+
+
+def _fatigue_by_position_table(res: dict[str, Any], speeds: list[str], table) -> str:
+    rows = []
+    for v in speeds:
+        per = res["fatigue_by_position"][v]
+        for m in MODELS:
+            rows.append([float(v), m, *[per[m][i] for i in sorted(per[m], key=int)]])
+    n = len(res["fatigue_by_position"][speeds[0]]["rod"])
+    return table(["speed (km/h)", "model", *[f"dropper {i} ΔF_eq (N)" for i in range(1, n + 1)]], rows)
 
 
 def _fatigue_table(res: dict[str, Any], speeds: list[str], table) -> str:

@@ -39,6 +39,10 @@ def test_filter_passes_low_and_removes_high_frequencies():
     assert np.abs(_middle(lowpass(edge, DT))).max() == pytest.approx(5.0, rel=0.02)
     with pytest.raises(ValueError, match="Nyquist"):
         lowpass(low, 0.05)
+    # several channels (time x channels): each filtered along time, as alone
+    both = lowpass(np.column_stack([low, high, np.full(t.size, 7.0)]), DT)
+    assert np.allclose(both[:, 0], lowpass(low, DT)) and np.allclose(both[:, 1], lowpass(high, DT))
+    assert np.allclose(both[:, 2], 7.0)
 
 
 def test_statistics_of_a_known_signal():

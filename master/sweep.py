@@ -8,9 +8,9 @@ an interrupted sweep resumes where it stopped; failed cases are run again.
 
 Workers: an embedded local cluster of ``workers`` processes (one thread each: the FMUs hold the
 GIL), or an existing cluster by scheduler address. The FMUs are built once by the client; each
-worker process extracts them once and instantiates them per case. Workers of an external cluster
-need this package installed and the client's build folder and output folder at the same paths
-(a shared file system).
+worker process extracts them once and instantiates them per case. The scheduler and workers of an
+external cluster need this package installed (tasks refer to its functions), and the workers the
+client's build folder and output folder at the same paths (a shared file system).
 
 Failures: a case whose parameters are invalid, whose FMU refuses a step, or whose worker dies is
 recorded with ``status = failed`` and its error; the other cases go on.

@@ -130,3 +130,14 @@ def test_sweep_cli_user_mistakes():
     res = _cli("sweep", "--speed", "fast")
     assert res.returncode == 2 and "--speed" in res.stderr
     assert not Path("/nonexistent/never").exists()
+
+
+def test_sweep_on_an_existing_cluster(tmp_path):
+    from distributed import LocalCluster
+    cases = cross_product(["seed-350"], {"simulation.dropper_model": ["rod", "beam"]}, TINY)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        outcome = run_sweep(cases, tmp_path / "sweep", scheduler=cluster.scheduler_address)
+        assert len(cluster.workers) == 1                 # the sweep did not close the user's cluster
+    assert not outcome.failed and sorted(outcome.ran) == sorted(c.key for c in cases)
+    rows = _read(tmp_path / "sweep" / "summary.csv")
+    assert [r["dropper_model"] for r in rows] == ["rod", "beam"] and all(r["status"] == "ok" for r in rows)

@@ -15,6 +15,7 @@ from pathlib import Path
 EXIT_USAGE = 2
 
 from master.fmu import FmuError  # noqa: E402  (light: imports fmpy only when an FMU is opened)
+from master.sweep import ClusterError  # noqa: E402  (light: imports Dask only when a sweep runs)
 from models.params import ParameterError  # noqa: E402
 
 
@@ -157,10 +158,10 @@ def build_parser() -> argparse.ArgumentParser:
     ssp.add_argument("--out", type=Path, default=Path("pantocat.ssp"), help="SSP file (default: pantocat.ssp)")
     sw = sub.add_parser("sweep", help="run the cross product of parameter lists on Dask, one results folder "
                                       "per case and a summary table")
-    sw.add_argument("--preset", nargs="+", default=["seed-350"], metavar="PRESET",
+    sw.add_argument("--preset", nargs="+", action="extend", metavar="PRESET",
                     help="preset names or TOML files (default: seed-350)")
-    sw.add_argument("--dropper", nargs="+", metavar="MODEL", help="dropper models, e.g. rod,beam,spring")
-    sw.add_argument("--speed", nargs="+", metavar="KMH", help="train speeds, km/h, e.g. 250,300,350")
+    sw.add_argument("--dropper", nargs="+", action="extend", metavar="MODEL", help="dropper models, e.g. rod,beam,spring")
+    sw.add_argument("--speed", nargs="+", action="extend", metavar="KMH", help="train speeds, km/h, e.g. 250,300,350")
     sw.add_argument("--set", action="append", default=[], metavar="NAME=V1,V2,...",
                     help="values of any preset parameter, e.g. catenary.droppers.spring_stiffness=1.5e6,2.1e6")
     sw.add_argument("--duration", type=float, help="simulated time of every case, s (default: the preset's)")
@@ -174,8 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="reproduce the seed paper's dropper-model study (sections 3-4) with an "
                                       "HTML report, dropper fatigue spectra included")
     st.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
-    st.add_argument("--speeds", nargs="+", metavar="KMH", help="speeds, km/h (default: 250,300,350,400)")
-    st.add_argument("--kid", nargs="+", metavar="N_PER_M",
+    st.add_argument("--speeds", nargs="+", action="extend", metavar="KMH", help="speeds, km/h (default: 250,300,350,400)")
+    st.add_argument("--kid", nargs="+", action="extend", metavar="N_PER_M",
                     help="spring dropper stiffnesses of the k_id study, N/m (default: 1e6,1.5e6,2.1e6,2.5e6,3e6)")
     st.add_argument("--duration", type=float, help="simulated time per case, s (default: the preset's)")
     st.add_argument("--wohler-exponent", type=float, default=5.0,
@@ -318,6 +319,9 @@ def _sweep_progress(quiet: bool):
         if row is None:
             if done and not quiet:
                 print(f"resuming: {done} of {total} cases already done", file=sys.stderr)
+            if tty and not quiet and done < total:
+                sys.stderr.write(f"\r[{'.' * 30}] {done}/{total} cases")
+                sys.stderr.flush()
             return
         if quiet:
             return
@@ -342,14 +346,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
+    values = _sweep_values(args)
     common: dict[str, object] = {}
-    if args.duration is not None:
-        common["simulation.duration"] = args.duration
-    if args.time_step is not None:
-        common["simulation.time_step"] = args.time_step
-    presets = [p for tok in args.preset for p in _split_list(tok)]
-    cases = cross_product(presets, _sweep_values(args), common)
-    outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir, args.section,
+    for name, value in (("simulation.duration", args.duration), ("simulation.time_step", args.time_step)):
+        if value is not None:
+            if name in values:
+                raise UsageError(f"--set {name} and --{name.split('.')[1].replace('_', '-')} both given")
+            common[name] = value
+    presets = [p for tok in (args.preset or ["seed-350"]) for p in _split_list(tok)]
+    cases = cross_product(presets, values, common, args.section)
+    outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir,
                         _sweep_progress(args.quiet))
     n_ok = sum(1 for c in cases if outcome.table.done(c.key))
     print(f"{n_ok} of {len(cases)} cases done ({len(outcome.skipped)} from before, {len(outcome.ran)} run now "
@@ -380,8 +386,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     from models.presets import load_preset
     load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
     cfg = study.StudyConfig(preset=args.preset,
-                            speeds=tuple(dict.fromkeys(_numbers("speeds", args.speeds) or study.SPEEDS)),
-                            k_id=tuple(dict.fromkeys(_numbers("kid", args.kid) or study.K_ID)),
+                            speeds=tuple(_numbers("speeds", args.speeds) or study.SPEEDS),
+                            k_id=tuple(_numbers("kid", args.kid) or study.K_ID),
                             duration=args.duration, exponent=args.wohler_exponent)
     try:
         report = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
@@ -393,8 +399,9 @@ def cmd_study(args: argparse.Namespace) -> int:
     if not args.quiet:
         for row in comp:
             print(f"{row['verdict']:8s} {row['topic']}: paper {row['paper']}; ours {row['ours']}")
-    n_diff = sum(1 for r in comp if r["verdict"] != "agrees")
-    print(f"{len(comp) - n_diff} of {len(comp)} findings agree with the paper's; report: {report}")
+    count = {v: sum(1 for r in comp if r["verdict"] == v) for v in ("agrees", "DIFFERS", study.NOT_TESTED)}
+    print(f"of {len(comp)} findings of the paper's: {count['agrees']} agree, {count['DIFFERS']} differ, "
+          f"{count[study.NOT_TESTED]} not tested; report: {report}")
     return 0
 
 
@@ -444,6 +451,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except ParameterError as err:   # a bad value given by the user
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except ClusterError as err:     # a --scheduler that cannot be reached
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except FmuError as err:         # an FMU refused a step or failed: one line, status 1

@@ -42,16 +42,18 @@ def damage(ranges: np.ndarray, counts: np.ndarray, exponent: float = DEFAULT_EXP
     return float(np.sum(counts * ranges ** exponent))
 
 
+def summarize(ranges: np.ndarray, counts: np.ndarray, exponent: float = DEFAULT_EXPONENT,
+              min_range: float = 1.0) -> dict[str, Any]:
+    """Cycle count, largest range, damage index and damage-equivalent range ΔF_eq = D^(1/m) of the
+    cycles of at least ``min_range`` N."""
+    keep = ranges >= min_range
+    r, c = ranges[keep], counts[keep]
+    d = damage(r, c, exponent)
+    return {"cycles": float(c.sum()), "max_range": float(r.max()) if r.size else 0.0,
+            "damage": d, "equivalent_range": d ** (1.0 / exponent) if d > 0 else 0.0}
+
+
 def dropper_fatigue(forces: np.ndarray, exponent: float = DEFAULT_EXPONENT,
                     min_range: float = 1.0) -> list[dict[str, Any]]:
-    """Per column of ``forces`` (time × droppers): cycle count, largest range, damage index and
-    damage-equivalent range ΔF_eq = D^(1/m), over cycles of at least ``min_range`` N."""
-    out = []
-    for j in range(forces.shape[1]):
-        r, c = cycles(forces[:, j])
-        keep = r >= min_range
-        r, c = r[keep], c[keep]
-        d = damage(r, c, exponent)
-        out.append({"cycles": float(c.sum()), "max_range": float(r.max()) if r.size else 0.0,
-                    "damage": d, "equivalent_range": d ** (1.0 / exponent) if d > 0 else 0.0})
-    return out
+    """:func:`summarize` for every column of ``forces`` (time × droppers)."""
+    return [summarize(*cycles(forces[:, j]), exponent, min_range) for j in range(forces.shape[1])]

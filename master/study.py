@@ -30,6 +30,7 @@ import numpy as np
 from master import fatigue
 from master.analysis import ResultsFolder, lowpass
 from master.sweep import Case, run_sweep
+from models.params import ParameterError
 
 MODELS = ("rod", "beam", "spring")
 SPEEDS = (250.0, 300.0, 350.0, 400.0)
@@ -42,6 +43,8 @@ MIDDLE = 3                   # the validation dropper: the middle one of span 3
 #: figure: the droppers' equivalent range levels off past there); position-in-span statistics
 #: leave out the spans this close to the start
 STEADY_SPANS = 6
+#: width of the force-range bins of the load spectra, N
+SPECTRUM_BIN = 10.0
 #: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
 PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 1452.0, ("beam", 300.0): 2538.0,
              ("rod", 350.0): 1444.0, ("beam", 350.0): 2545.0, ("rod", 400.0): 1467.0, ("beam", 400.0): 2724.0}
@@ -58,6 +61,28 @@ class StudyConfig:
     k_id: tuple[float, ...] = K_ID
     duration: float | None = None           # None: the preset's
     exponent: float = fatigue.DEFAULT_EXPONENT
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "speeds", tuple(sorted(set(float(v) for v in self.speeds))))
+        object.__setattr__(self, "k_id", tuple(sorted(set(float(k) for k in self.k_id))))
+
+    def check(self) -> None:
+        """Raise ParameterError unless every case is valid and runs far enough for span 3's
+        droppers to be passed and to respond (half a span beyond the span's end)."""
+        from master.sweep import check_case
+        for case in dict.fromkeys(self.cases().values()):
+            check_case(case)
+            preset = case.resolve()
+            line, sim = preset.catenary.line, preset.simulation
+            need = (SPAN + 0.5) * line.span_length
+            end = sim.start_position + sim.speed * preset.duration
+            if line.n_spans < SPAN + 1 or sim.start_position > (SPAN - 1) * line.span_length:
+                raise ParameterError("preset", self.preset, f"the study needs the pantograph to run through span {SPAN} "
+                                     "and the one after it, from the start of span 1 or 2")
+            if end < need:
+                raise ParameterError("duration", preset.duration,
+                                     f"at {sim.speed_kmh:g} km/h the pantograph stops at {end:.0f} m; the study needs "
+                                     f"it to reach {need:.0f} m (half a span past span {SPAN})")
 
     @property
     def reference_speed(self) -> float:
@@ -134,14 +159,19 @@ class Run:
 
 def run_study(cfg: StudyConfig, out: Path, workers: int | None = None, scheduler: str | None = None,
               build_dir: Path | None = None, progress: Callable | None = None) -> Path:
-    """Run (or resume) the study's cases and write its report; returns the report's path."""
+    """Run (or resume) the study's cases and write its report; returns the report's path.
+    Raises ParameterError, before anything runs, for a configuration that cannot make the study."""
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("out", str(out), "exists and is not a folder")
+    cfg.check()
     cases = cfg.cases()
-    outcome = run_sweep(list(dict.fromkeys(cases.values())), out / "runs", workers, scheduler, build_dir, None, progress)
-    failed = [k for k in outcome.failed]
+    unique = list(dict.fromkeys(cases.values()))
+    outcome = run_sweep(unique, out / "runs", workers, scheduler, build_dir, progress)
+    failed = list(outcome.failed)
     if failed:
         errors = "; ".join(f"{k}: {outcome.table.rows[k].get('error', '')}" for k in failed[:3])
-        raise StudyError(f"{len(failed)} of {len(cases)} cases failed ({errors}); "
+        raise StudyError(f"{len(failed)} of {len(unique)} cases failed ({errors}); "
                          f"see {out / 'runs' / 'summary.csv'}, and run the study again to retry them")
     runs = {}
     for key, case in cases.items():
@@ -162,7 +192,8 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     n_droppers = int(base[("rod", v0)].folder.series["dropper_index"].max())
     out: dict[str, Any] = {"config": {"preset": cfg.preset, "speeds_kmh": speeds, "k_id_N_per_m": list(cfg.k_id),
                                       "reference_speed_kmh": v0, "span": SPAN, "wohler_exponent": cfg.exponent,
-                                      "duration_s": base[("rod", v0)].folder.summary["timing"]["simulated_s"]}}
+                                      "duration_s": base[("rod", v0)].folder.summary["timing"]["simulated_s"],
+                                      "span_length_m": base[("rod", v0)].folder.span_length}}
     # Figures 4-5: the middle dropper of span 3, three models, reference speed
     out["middle_dropper"] = {m: base[(m, v0)].versus(base[("rod", v0)], MIDDLE) for m in MODELS}
     # Figure 6: contact force of the three models at every speed
@@ -191,8 +222,8 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     for i in out["span_droppers"]:
         j = base[("rod", v0)].column(SPAN, int(i))
         length = float(model.shape.dropper_length[j])
-        # the dropper's axial mode against its contact-wire clamp (the wire side held still): a
-        # lower bound of the frequency above which the dropper models can differ
+        # the dropper's axial mode against its contact-wire clamp, the wires held still: an upper
+        # estimate (the wires' own mass lowers it), the scale above which the models can differ
         mass = d.clamp_mass_contact + d.mass_per_length * length / 3.0
         out["span_dropper_rods"][i] = {"length_m": length, "axial_stiffness_N_per_m": float(k_rod[j]),
                                        "axial_frequency_hz": math.sqrt(k_rod[j] / mass) / (2 * math.pi)}
@@ -210,16 +241,25 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     out["cpu_time_s"] = {m: {str(v): base[(m, v)].cpu_s for v in speeds} for m in MODELS}
     # fatigue: every dropper inside the analysis section, every model, every speed
     out["fatigue"] = {}
+    counted = {}
     for v in speeds:
-        per_model = {}
         for m in MODELS:
             run = base[(m, v)]
             s = run.folder.series
             lo, hi = run.folder.summary["analysis_section_m"]
             inside = np.flatnonzero((s["dropper_x"] >= lo) & (s["dropper_x"] <= hi))
-            fat = fatigue.dropper_fatigue(run.filtered[:, inside], cfg.exponent)
+            counted[(m, v)] = [(j, fatigue.cycles(run.filtered[:, j])) for j in inside]
+    # one set of range bins for every dropper, model and speed: spectra compare directly
+    top = max([float(r.max()) for per in counted.values() for _, (r, _c) in per if r.size] + [SPECTRUM_BIN])
+    edges = np.arange(0.0, SPECTRUM_BIN * (math.floor(top / SPECTRUM_BIN) + 2), SPECTRUM_BIN)
+    out["fatigue_spectrum_edges_N"] = edges.tolist()
+    for v in speeds:
+        per_model = {}
+        for m in MODELS:
+            s = base[(m, v)].folder.series
             per_model[m] = [{"span": int(s["dropper_span"][j]), "index": int(s["dropper_index"][j]),
-                             "x": float(s["dropper_x"][j]), **f} for j, f in zip(inside, fat)]
+                             "x": float(s["dropper_x"][j]), **fatigue.summarize(r, c, cfg.exponent),
+                             "spectrum": fatigue.spectrum(r, c, edges).tolist()} for j, (r, c) in counted[(m, v)]]
         out["fatigue"][str(v)] = per_model
     # the same by position in the span, averaged over the spans past the start transient
     out["fatigue_by_position"] = {}
@@ -231,6 +271,14 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
                                       if d["index"] == i and d["x"] >= steady_from])
                 for i in range(1, n_droppers + 1)} for m in MODELS}
         out["fatigue_by_position"][str(v)]["steady_from_m"] = steady_from
+    # how much the start's transient adds: the section's first span against steady running
+    run = base[("rod", v0)]
+    lo = run.folder.summary["analysis_section_m"][0]
+    fat = out["fatigue"][str(v0)]["rod"]
+    first = [d["equivalent_range"] for d in fat if lo <= d["x"] < lo + run.folder.span_length]
+    steady = [d["equivalent_range"] for d in fat if d["x"] >= out["fatigue_by_position"][str(v0)]["steady_from_m"]]
+    out["start_transient"] = {"first_span_from_m": lo, "first_span_equivalent_range_N": _mean_or_nan(first),
+                              "steady_equivalent_range_N": _mean_or_nan(steady)}
     out["comparison"] = compare_with_paper(cfg, out)
     return out
 
@@ -247,78 +295,112 @@ def _fmt_pct(x: float) -> str:
     return f"{x:+.1f} %" if math.isfinite(x) else "n/a"
 
 
+def _maxabs(values) -> float:
+    vals = [abs(v) for v in values if math.isfinite(v)]
+    return max(vals) if vals else float("nan")
+
+
+def _near(ours: float, paper: float) -> bool:
+    """Magnitude criterion for a figure the paper quotes: within a factor of two of it."""
+    return math.isfinite(ours) and paper / 2.0 <= abs(ours) <= 2.0 * paper
+
+
+NOT_TESTED = "not tested"
+
+
 def compare_with_paper(cfg: StudyConfig, res: dict[str, Any]) -> list[dict[str, str]]:
     """Each finding of the paper (REFERENCE-DATA.md §4 and the paper's text) beside ours, with a
-    plain verdict and the criterion it was judged by."""
+    verdict — agrees, DIFFERS, or not tested (this configuration lacks the speeds, stiffnesses or
+    droppers it needs) — and the criterion it was judged by. A figure the paper quotes agrees when
+    ours is within a factor of two of it; a bound ("within X %") when ours keeps to it."""
     rows: list[dict[str, str]] = []
     speeds = [str(v) for v in cfg.speeds]
     v0 = str(cfg.reference_speed)
 
     def add(topic, paper, ours, agrees, criterion):
-        rows.append({"topic": topic, "paper": paper, "ours": ours,
-                     "verdict": "agrees" if agrees else "DIFFERS", "criterion": criterion})
+        verdict = NOT_TESTED if agrees is None else ("agrees" if agrees else "DIFFERS")
+        rows.append({"topic": topic, "paper": paper, "ours": ours, "verdict": verdict, "criterion": criterion})
 
-    worst = max(res["contact_force"][v][m]["max_abs_diff_pct"] for v in speeds for m in ("beam", "spring"))
+    worst = _maxabs(res["contact_force"][v][m]["max_abs_diff_pct"] for v in speeds for m in ("beam", "spring"))
     add("contact force, three models (Fig. 6)", "agree within 1.5 % at 250–400 km/h",
-        f"largest difference to rod in mean, σ or max: {worst:.2f} %", worst <= 1.5, "ours ≤ 1.5 %")
+        f"largest difference to rod in mean, σ or max: {worst:.2f} %", worst <= 1.5, "bound: ours ≤ 1.5 %")
 
     mid = res["middle_dropper"]
-    add("validation dropper (span 3, middle; Figs. 4–5)",
-        "beam and rod within 3.6 % of measurement, spring up to 9.2 % (mean and max load)",
-        f"beam vs rod: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['beam']['max_vs_rod_pct'])}; "
+    b = _maxabs([mid["beam"]["mean_vs_rod_pct"], mid["beam"]["max_vs_rod_pct"]])
+    add("validation dropper, beam vs rod (span 3, middle; Figs. 4–5)",
+        "beam and rod both within 3.6 % of the measurement (mean and max load)",
+        f"beam vs rod: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['beam']['max_vs_rod_pct'])}"
+        f"{RAW}{_fmt_pct(mid['beam']['raw_max_vs_rod_pct'])}",
+        b <= 3.6, "bound: ours ≤ 3.6 % (we have no measurement: the rod stands in for it)")
+    sp = _maxabs([mid["spring"]["mean_vs_rod_pct"], mid["spring"]["max_vs_rod_pct"]])
+    add("validation dropper, spring (span 3, middle; Figs. 4–5)",
+        "spring up to 9.2 % from the measurement (mean and max load)",
         f"spring vs rod: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['spring']['max_vs_rod_pct'])}"
-        f"{RAW}beam {_fmt_pct(mid['beam']['raw_max_vs_rod_pct'])}, spring {_fmt_pct(mid['spring']['raw_max_vs_rod_pct'])}",
-        abs(mid["beam"]["max_vs_rod_pct"]) <= 3.6 and abs(mid["beam"]["mean_vs_rod_pct"]) <= 3.6,
-        "no measurement is available to us: beam vs rod within 3.6 %")
+        f"{RAW}{_fmt_pct(mid['spring']['raw_max_vs_rod_pct'])}",
+        _near(sp, 9.2), "ours within a factor of two of 9.2 % (the rod standing in for the measurement)")
 
-    bvr = max(abs(res["speed_droppers"][i][v]["beam"]["max_vs_rod_pct"]) for i in ("3", "4") for v in speeds)
-    bvr_raw = max(abs(res["speed_droppers"][i][v]["beam"]["raw_max_vs_rod_pct"]) for i in ("3", "4") for v in speeds)
+    bvr = _maxabs(res["speed_droppers"][i][v]["beam"]["max_vs_rod_pct"] for i in ("3", "4") for v in speeds)
+    bvr_raw = _maxabs(res["speed_droppers"][i][v]["beam"]["raw_max_vs_rod_pct"] for i in ("3", "4") for v in speeds)
     add("beam vs rod at droppers 3 and 4 (Figs. 9–10)", "within 2.1 % at 250–400 km/h",
-        f"largest difference of the maximum load: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1, "ours ≤ 2.1 %")
+        f"largest difference of the maximum load: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1, "bound: ours ≤ 2.1 %")
 
-    svr = [max(abs(res["speed_droppers"][i][v]["spring"]["max_vs_rod_pct"]) for i in ("3", "4")) for v in speeds]
-    svr_raw = [max(abs(res["speed_droppers"][i][v]["spring"]["raw_max_vs_rod_pct"]) for i in ("3", "4"))
+    svr = [_maxabs(res["speed_droppers"][i][v]["spring"]["max_vs_rod_pct"] for i in ("3", "4")) for v in speeds]
+    svr_raw = [_maxabs(res["speed_droppers"][i][v]["spring"]["raw_max_vs_rod_pct"] for i in ("3", "4"))
                for v in speeds]
-    rising = all(b >= a for a, b in zip(svr, svr[1:]))
-    add("spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h",
-        ", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr))
-        + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw),
-        rising and svr[-1] > svr[0], "ours rises with speed (the paper's figures are not matched one by one)")
+    ours = (", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr))
+            + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw))
+    topic, paper = "spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h"
+    if 250.0 in cfg.speeds and 400.0 in cfg.speeds:
+        lo, hi = svr[speeds.index("250.0")], svr[speeds.index("400.0")]
+        add(topic, paper, ours, hi > lo and _near(lo, 3.2) and _near(hi, 9.7),
+            "ours rises from 250 to 400 km/h, within a factor of two of 3.2 % and 9.7 % there")
+    else:
+        add(topic, paper, ours, None, "needs 250 and 400 km/h")
 
     kid = res["k_id"]
-    k_ref = min(cfg.k_id, key=lambda k: abs(k - 2.1e6))
-    d3 = kid["3"][f"{k_ref:g}"]["max_vs_rod_pct"]
-    near = [abs(kid["3"][f"{k:g}"]["max_vs_rod_pct"]) for k in cfg.k_id if abs(k - 2.1e6) <= 1.0e6]
-    add("spring stiffness, dropper 3 (Fig. 8b)",
-        "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
-        f"{d3:+.1f} % at {k_ref / 1e3:g} kN/m; largest within ±1000 kN/m {max(near):.1f} %"
-        f"{RAW}{kid['3'][f'{k_ref:g}']['raw_max_vs_rod_pct']:+.1f} % at {k_ref / 1e3:g} kN/m",
-        max(near) < 10.0, "ours below 10 % within ±1000 kN/m")
+    ks = [k for k in cfg.k_id if abs(k - 2.1e6) <= 1.0e6]
+    if 2.1e6 in cfg.k_id:
+        d3, raw3 = kid["3"]["2.1e+06"]["max_vs_rod_pct"], kid["3"]["2.1e+06"]["raw_max_vs_rod_pct"]
+        near = _maxabs(kid["3"][f"{k:g}"]["max_vs_rod_pct"] for k in ks)
+        add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
+            f"{d3:+.1f} % at 2100 kN/m; largest within ±1000 kN/m {near:.1f} %{RAW}{raw3:+.1f} % at 2100 kN/m",
+            _near(d3, 4.78) and near < 10.0, "ours within a factor of two of 4.78 %, and below 10 % within ±1000 kN/m")
+    else:
+        add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
+            "k_id = 2100 kN/m not run", None, "needs k_id = 2100 kN/m")
     if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
         a, b = kid["2"]["1.5e+06"]["max_vs_rod_pct"], kid["2"]["3e+06"]["max_vs_rod_pct"]
         add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
             f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{kid['2']['1.5e+06']['raw_max_vs_rod_pct']:+.1f} %, "
-            f"{kid['2']['3e+06']['raw_max_vs_rod_pct']:+.1f} %", abs(a) > 2 * abs(b) and abs(a) >= 20.0,
-            "ours: strongly sensitive (≥ 20 % at 1500 kN/m and more than twice the 3000 kN/m difference)")
+            f"{kid['2']['3e+06']['raw_max_vs_rod_pct']:+.1f} %", _near(a, 45.0) and _near(b, 7.2),
+            "ours within a factor of two of 45 % and of 7.2 %")
+    else:
+        add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
+            "k_id = 1500 and 3000 kN/m not both run", None, "needs k_id = 1500 and 3000 kN/m")
 
     sd = res["span_droppers"]
-    ends = [abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd)))]
-    middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
-    add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
-        "spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd)
-        + RAW + ", ".join(f"d{i} {sd[i]['spring']['raw_max_vs_rod_pct']:+.1f} %" for i in sd),
-        min(ends) > middle, "ours: both end droppers further off than the middle one")
+    ours = ("spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd)
+            + RAW + ", ".join(f"d{i} {sd[i]['spring']['raw_max_vs_rod_pct']:+.1f} %" for i in sd))
+    if len(sd) >= 3:
+        ends = min(abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd))))
+        middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
+        add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
+            ours, ends >= 10.0 and ends >= 2.0 * middle,
+            "ours: both end droppers at least 10 % off and twice as far off as the middle one")
+    else:
+        add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
+            ours, None, "needs three droppers per span or more")
 
     cpu = res["cpu_time_s"]
     ratio = [cpu["beam"][v] / cpu["rod"][v] for v in speeds]
     paper_ratio = [PAPER_CPU[("beam", float(v))] / PAPER_CPU[("rod", float(v))] for v in speeds
                    if ("rod", float(v)) in PAPER_CPU]
-    rod0 = cpu["rod"][v0]
     dur = res["config"]["duration_s"]
     add("CPU time (Table 1)", f"rod 1444 s for 8 s at 350 km/h; beam/rod {min(paper_ratio):.2f}–{max(paper_ratio):.2f}"
         if paper_ratio else "rod 1444 s for 8 s at 350 km/h",
-        f"rod {rod0:.1f} s for {dur:g} s at {float(v0):g} km/h; beam/rod {min(ratio):.2f}–{max(ratio):.2f}",
-        all(r > 1.0 for r in ratio), "ours: beam costs more than rod (the paper's ratio is not expected: different solver)")
+        f"rod {cpu['rod'][v0]:.1f} s for {dur:g} s at {float(v0):g} km/h; beam/rod {min(ratio):.2f}–{max(ratio):.2f}",
+        all(r > 1.0 for r in ratio), "ours: beam costs more than rod at every speed (the paper's ratio is not "
+        "expected of a different solver)")
     return rows
 
 
@@ -465,6 +547,20 @@ def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict
                 ylabel="ΔF_eq (N)")
     axes[1].legend(fontsize=7)
     save(fig, "fatigue")
+
+    n_d = len(res["span_droppers"])
+    edges = np.asarray(res["fatigue_spectrum_edges_N"])
+    fig, axes = plt.subplots(1, n_d, figsize=(2.3 * n_d + 1, 3.4), sharey=True, squeeze=False)
+    for ax, i in zip(axes[0], range(1, n_d + 1)):
+        for m in MODELS:
+            rows = [d for d in res["fatigue"][str(v0)][m] if d["span"] == SPAN and d["index"] == i]
+            if rows:
+                ax.stairs(rows[0]["spectrum"], edges, color=COLORS[m], label=m)
+        ax.set(title=f"dropper {i}", xlabel="range (N)", yscale="log")
+    axes[0, 0].set_ylabel("cycles")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(f"Load spectra, span {SPAN}, {v0:g} km/h (0–20 Hz force)")
+    save(fig, "fatigue_spectra")
     return paths
 
 
@@ -477,11 +573,12 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
     rel_img = {k: p.relative_to(out).as_posix() for k, p in figs.items()}
     img = lambda k, alt: f"<img src='{rel_img[k]}' alt='{html.escape(alt)}'>"  # noqa: E731
     comp = res["comparison"]
-    differs = [r for r in comp if r["verdict"] != "agrees"]
+    differs = [r for r in comp if r["verdict"] == "DIFFERS"]
+    untested = [r for r in comp if r["verdict"] == NOT_TESTED]
     cmp_rows = "".join(
         f"<tr><td style='text-align:left'>{html.escape(r['topic'])}</td><td style='text-align:left'>{html.escape(r['paper'])}</td>"
         f"<td style='text-align:left'>{html.escape(r['ours'])}</td>"
-        f"<td class='{'pass' if r['verdict'] == 'agrees' else 'fail'}'>{r['verdict']}</td>"
+        f"<td class='{'pass' if r['verdict'] == 'agrees' else 'fail' if r['verdict'] == 'DIFFERS' else ''}'>{r['verdict']}</td>"
         f"<td style='text-align:left'>{html.escape(r['criterion'])}</td></tr>" for r in comp)
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>Dropper model study</title>{STYLE}</head><body>",
              "<h1>Dropper models: the seed paper's study, reproduced</h1>",
@@ -493,7 +590,13 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              "<h2>Our findings beside the paper's</h2>",
              (f"<p class='fail'>{len(differs)} of {len(comp)} findings differ from the paper's: "
               + "; ".join(html.escape(r["topic"]) for r in differs) + ".</p>") if differs
-             else f"<p class='pass'>All {len(comp)} findings agree with the paper's.</p>",
+             else f"<p class='pass'>No finding differs from the paper's.</p>",
+             (f"<p>{len(untested)} not tested in this configuration: "
+              + "; ".join(html.escape(r["topic"]) for r in untested) + ".</p>") if untested else "",
+             f"<p>Like the paper's, these comparisons are made at span {SPAN}, "
+             f"{(SPAN - 1) * res['config']['span_length_m']:.0f}–{SPAN * res['config']['span_length_m']:.0f} m from the "
+             "line's start, where the pantograph starts; see the fatigue section for how far the start's transient "
+             "reaches.</p>",
              "<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
              f"{cmp_rows}</table>", _why_paragraph(res),
              "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
@@ -540,37 +643,57 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, damage-equivalent "
              "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>",
              img("fatigue", "fatigue"), _fatigue_table(res, speeds, _table),
-             f"<p>The start of a run excites a transient that decays over about five spans (the right-hand figure): "
-             f"the droppers closest to the start see the largest cycles. By position in the span, averaged over the "
-             f"spans from {res['fatigue_by_position'][speeds[0]]['steady_from_m']:.0f} m on (steady running):</p>",
+             _transient_paragraph(res),
              _fatigue_by_position_table(res, speeds, _table),
+             f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at {v0:g} km/h; "
+             "the spectrum of every dropper in the analysis section, each model and speed, is in study.json "
+             "(<code>fatigue</code>, bins <code>fatigue_spectrum_edges_N</code>):</p>",
+             img("fatigue_spectra", "load spectra"),
              "</body></html>"]
     path = out / "report.html"
     path.write_text("\n".join(parts), encoding="utf-8")
     return path
 
 
+def _transient_paragraph(res: dict[str, Any]) -> str:
+    st = res["start_transient"]
+    v0 = res["config"]["reference_speed_kmh"]
+    steady_from = res["fatigue_by_position"][str(v0)]["steady_from_m"]
+    if not math.isfinite(st["steady_equivalent_range_N"]):
+        return (f"<p>The runs end before {steady_from:.0f} m, where steady running is taken to begin "
+                f"({STEADY_SPANS} spans past the start): no averages by position in the span.</p>")
+    ratio = st["first_span_equivalent_range_N"] / st["steady_equivalent_range_N"]
+    return (f"<p>At {v0:g} km/h (rod), the droppers of the section's first span (from {st['first_span_from_m']:.0f} m) "
+            f"have a mean ΔF_eq of {st['first_span_equivalent_range_N']:.0f} N, against "
+            f"{st['steady_equivalent_range_N']:.0f} N from {steady_from:.0f} m on ({ratio:.2f} times): "
+            + ("the start of the run, where the pantograph is set going, adds a transient there (right-hand figure). "
+               if ratio > 1.1 else "the start of the run adds little there. ")
+            + f"By position in the span, averaged over the spans from {steady_from:.0f} m on:</p>")
+
+
 def _why_paragraph(res: dict[str, Any]) -> str:
-    """What separates the models in our results, from the numbers of this study."""
+    """What separates the models in our results, worded from this study's numbers."""
     filt, raw = [], []
-    for per_v in res["speed_droppers"].values():
-        for row in per_v.values():
-            for m in ("beam", "spring"):
-                filt.append(abs(row[m]["max_vs_rod_pct"]))
-                raw.append(abs(row[m]["raw_max_vs_rod_pct"]))
-    for row in res["span_droppers"].values():
+    rows = [row for per_v in res["speed_droppers"].values() for row in per_v.values()]
+    rows += list(res["span_droppers"].values())
+    for row in rows:
         for m in ("beam", "spring"):
             filt.append(abs(row[m]["max_vs_rod_pct"]))
             raw.append(abs(row[m]["raw_max_vs_rod_pct"]))
+    f_max, r_max = _maxabs(filt), _maxabs(raw)
     freq = min(d["axial_frequency_hz"] for d in res["span_dropper_rods"].values())
-    return (f"<p><b>Reading the verdicts.</b> In the 0–20 Hz band the three dropper models give the same dropper loads "
-            f"here, within {max(filt):.1f} % of the maximum load at every dropper and speed compared: a dropper's axial "
-            f"mode lies far above 20 Hz (about {freq:.0f} Hz for the rods of span {SPAN} against their contact-wire clamp), "
-            "so below it every model acts as the same tension-only link. The models do differ in the raw impact peaks "
-            f"after a dropper slackens (up to {max(raw):.0f} %), the content the paper's differences may come from; in our "
-            "model those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on "
-            "them. The paper's own line parameters, spring damping and output filtering are not given, which also "
-            "limits a one-to-one comparison.</p>")
+    same = f_max <= 3.0
+    text = (f"<p><b>Reading the verdicts.</b> In the 0–20 Hz band the three dropper models give dropper loads within "
+            f"{f_max:.1f} % of each other's maximum at every dropper and speed compared"
+            + ("" if not same else ": below 20 Hz every model acts as the same tension-only link")
+            + f". The dropper's axial mode against its contact-wire clamp is near {freq:.0f} Hz for the rods of span {SPAN}"
+            + (" (an upper estimate), far above 20 Hz" if freq > 100.0 else " (an upper estimate)") + ". "
+            f"In the raw impact peaks after a dropper slackens the models differ by up to {r_max:.0f} %; in our model "
+            "those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on them. ")
+    if same and r_max > 3 * max(f_max, 1.0):
+        text += "The paper's larger differences may be of that raw kind. "
+    return text + ("The paper's own line parameters, spring damping and output filtering are not given, which also "
+                   "limits a one-to-one comparison.</p>")
 
 
 def _kid_paragraph(res: dict[str, Any]) -> str:

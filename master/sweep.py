@@ -24,7 +24,10 @@ import json
 import logging
 import os
 import re
+import signal
+import socket
 import tempfile
+import threading
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -46,26 +49,37 @@ STAT_COLUMNS = {
 }
 FIXED_COLUMNS = ["case", "status", "preset", "dropper_model", "speed_kmh"]
 TAIL_COLUMNS = [*STAT_COLUMNS, "droppers_slack", "dropper_force_max_N", "dropper_force_min_N",
-                "wall_s", "cpu_s", "real_time_factor", "results", "error"]
+                "wall_s", "cpu_s", "real_time_factor", "worker", "results", "error"]
+
+
+class ClusterError(RuntimeError):
+    """The Dask cluster could not be reached or started."""
 
 
 @dataclass(frozen=True)
 class Case:
-    """One run of a sweep: a preset (shipped name or TOML path) and dotted-name changes."""
+    """One run of a sweep: a preset (shipped name or TOML path), dotted-name changes and the
+    analysis section (None: the default). ``preset_digest`` is a hash of the preset's text, so an
+    edited preset file makes new cases."""
 
     preset: str
     changes: tuple[tuple[str, Any], ...] = ()
+    section: tuple[float, float] | None = None
+    preset_digest: str = ""
 
     @classmethod
-    def make(cls, preset: str, changes: dict[str, Any]) -> "Case":
+    def make(cls, preset: str, changes: dict[str, Any], section: tuple[float, float] | None = None) -> "Case":
+        from models.presets import preset_text
         if Path(preset).suffix == ".toml":
             preset = str(Path(preset).resolve())
-        return cls(preset, tuple(sorted(changes.items())))
+        digest = hashlib.sha1(preset_text(preset).encode()).hexdigest()[:12]
+        frozen = tuple(sorted((k, _freeze(v)) for k, v in changes.items()))
+        return cls(preset, frozen, None if section is None else (float(section[0]), float(section[1])), digest)
 
     @property
     def key(self) -> str:
         """A stable, readable identifier: preset, dropper, speed and the other values, plus a hash
-        of the whole case (so two cases never share a folder)."""
+        of the whole case at full precision (two different cases never share a key)."""
         ch = dict(self.changes)
         parts = [Path(self.preset).stem]
         for name in ("simulation.dropper_model", "simulation.speed_kmh"):
@@ -73,10 +87,18 @@ class Case:
                 parts.append(_fmt(ch[name]))
         parts += [f"{k.rsplit('.', 1)[-1]}={_fmt(v)}" for k, v in self.changes
                   if k not in ("simulation.dropper_model", "simulation.speed_kmh")]
-        canon = [self.preset, [(k, _fmt(float(v)) if _is_number(v) else str(v)) for k, v in self.changes]]
-        digest = hashlib.sha1(json.dumps(canon).encode()).hexdigest()[:8]
+        if self.section is not None:
+            parts.append(f"section={self.section[0]:g}-{self.section[1]:g}")
+        canon = [self.preset, self.preset_digest, [(k, _canonical(v)) for k, v in self.changes],
+                 None if self.section is None else [repr(x) for x in self.section]]
+        digest = hashlib.sha1(json.dumps(canon).encode()).hexdigest()[:10]
         slug = re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "_".join(parts))[:80]
         return f"{slug}_{digest}"
+
+    @property
+    def parameters(self) -> dict[str, Any]:
+        """The changes other than dropper model and speed (the table has columns of their own)."""
+        return {k: _thaw(v) for k, v in self.changes if k not in ALIASES.values()}
 
     def blank_row(self) -> dict[str, Any]:
         ch = dict(self.changes)
@@ -86,28 +108,42 @@ class Case:
 
     def resolve(self):
         from models.presets import load_preset
-        return load_preset(self.preset).replace(**dict(self.changes))
+        return load_preset(self.preset).replace(**{k: _thaw(v) for k, v in self.changes})
 
 
-    @property
-    def parameters(self) -> dict[str, Any]:
-        """The changes other than dropper model and speed (the table has columns of their own)."""
-        return {k: v for k, v in self.changes if k not in ALIASES.values()}
+def _freeze(value: Any) -> Any:
+    """Lists (e.g. dropper positions) as tuples, so that a case is hashable."""
+    return tuple(_freeze(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def _thaw(value: Any) -> Any:
+    return [_thaw(v) for v in value] if isinstance(value, tuple) else value
 
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _canonical(value: Any) -> Any:
+    """Numbers at full precision whatever their type (350 and 350.0 are one value)."""
+    if _is_number(value):
+        return repr(float(value))
+    if isinstance(value, tuple):
+        return [_canonical(v) for v in value]
+    return str(value)
+
+
 def _fmt(value: Any) -> str:
+    if isinstance(value, tuple):
+        return "[" + ",".join(_fmt(v) for v in value) + "]"
     return f"{value:g}" if _is_number(value) else str(value)
 
 
-def cross_product(presets: list[str], values: dict[str, list[Any]],
-                  common: dict[str, Any] | None = None) -> list[Case]:
+def cross_product(presets: list[str], values: dict[str, list[Any]], common: dict[str, Any] | None = None,
+                  section: tuple[float, float] | None = None) -> list[Case]:
     """Every combination of ``values`` (dotted name -> list) for every preset, with ``common``
-    changes in all cases. Parameter names are checked here (unknown name: ParameterError); values
-    are checked when a case runs, so one bad combination fails alone."""
+    changes in all cases. Every case is checked here, before anything runs: a bad name or value
+    raises ParameterError, naming the case."""
     from models.presets import check_parameter_name, load_preset
     names = list(values)
     for p in presets:
@@ -117,8 +153,19 @@ def cross_product(presets: list[str], values: dict[str, list[Any]],
     cases = []
     for p in presets:
         for combo in itertools.product(*(values[n] for n in names)):
-            cases.append(Case.make(p, {**(common or {}), **dict(zip(names, combo))}))
+            case = Case.make(p, {**(common or {}), **dict(zip(names, combo))}, section)
+            check_case(case)
+            cases.append(case)
     return list(dict.fromkeys(cases))          # keep order, drop repeats
+
+
+def check_case(case: Case) -> None:
+    """Raise ParameterError (its message naming the case) unless the case's preset is valid."""
+    try:
+        case.resolve()
+    except ParameterError as err:
+        combo = ", ".join(f"{k}={_fmt(v)}" for k, v in case.changes)
+        raise ParameterError(err.field, err.value, f"{err.reason} (in the case {combo})") from None
 
 
 # --- on a worker -----------------------------------------------------------------------------
@@ -147,8 +194,8 @@ def _worker_unzip_dirs(build_dir: str) -> dict[str, str]:
 
 
 def warm_up(build_dir: str) -> None:
-    """Import the run's modules, extract the FMUs and load their libraries once, so that a case's
-    CPU and wall times do not depend on whether it was its worker's first."""
+    """Import the run's modules and extract the FMUs on this worker, and instantiate each FMU once,
+    so that a worker's first case does not carry these one-time costs."""
     from master.fmu import FmuInstance
     import master.results  # noqa: F401
     import master.run  # noqa: F401
@@ -157,11 +204,15 @@ def warm_up(build_dir: str) -> None:
             pass
 
 
-def run_case(case: Case, out: str, build_dir: str, section: tuple[float, float] | None = None) -> dict[str, Any]:
+def run_case(case: Case, out: str, build_dir: str) -> dict[str, Any]:
     """Run one case through the FMUs and write its results folder; returns its table row.
-    Errors are caught and returned in the row (``status = failed``)."""
-    wall0, cpu0 = time.perf_counter(), time.process_time()
+    Errors are caught and returned in the row (``status = failed``).
+
+    ``cpu_s`` and ``wall_s`` are the CPU time of this thread (the FMUs run in it) and the wall time
+    of the simulation: model build, static start and co-simulation, not writing the results."""
     row = case.blank_row()
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
     try:
         from master.results import write_results
         from master.run import run_fmus
@@ -169,19 +220,19 @@ def run_case(case: Case, out: str, build_dir: str, section: tuple[float, float] 
         sim = preset.simulation
         row.update(dropper_model=sim.dropper_model, speed_kmh=sim.speed_kmh)
         result = run_fmus(preset, build_dir=Path(build_dir), unzip_dirs=_worker_unzip_dirs(build_dir))
+        cpu, wall = time.thread_time() - cpu0, time.perf_counter() - wall0
         folder = Path(out) / CASES / case.key
         inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
                   "duration_s": preset.duration, "time_step_s": sim.time_step,
                   "solver": "co-simulation (FMUs)", "sweep_case": case.key,
-                  "changes": {k: v for k, v in case.changes}}
-        summary = write_results(result, folder, inputs, section)
-        cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+                  "changes": {k: _thaw(v) for k, v in case.changes}}
+        summary = write_results(result, folder, inputs, case.section)
         row.update(status="ok", results=str(Path(CASES) / case.key), wall_s=wall, cpu_s=cpu,
                    real_time_factor=wall / result.simulated_time, error="", **summary_row(summary))
     except Exception as err:                   # reported in the table; the sweep goes on
         logging.getLogger(__name__).debug("case %s failed", case.key, exc_info=True)
         row.update(status="failed", error=_one_line(err), wall_s=time.perf_counter() - wall0,
-                   cpu_s=time.process_time() - cpu0)
+                   cpu_s=time.thread_time() - cpu0)
     return row
 
 
@@ -250,10 +301,17 @@ class SweepTable:
                 w.writeheader()
                 for k in keys:
                     w.writerow({c: _cell(v) for c, v in self.rows[k].items()})
+            os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, self.path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _cell(value: Any) -> Any:
@@ -272,17 +330,21 @@ class SweepOutcome:
 
 
 def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, scheduler: str | None = None,
-              build_dir: Path | None = None, section: tuple[float, float] | None = None,
+              build_dir: Path | None = None,
               progress: Callable[[int, int, dict[str, Any] | None], None] | None = None) -> SweepOutcome:
     """Run ``cases`` on Dask (a local cluster of ``workers`` processes, or the cluster at
     ``scheduler``), writing ``out/summary.csv`` as cases finish. ``progress(done, total, row)``
     is called at the start (row None) and after every case."""
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     cases = list(dict.fromkeys(cases))
+    keys = [c.key for c in cases]
+    if len(set(keys)) != len(keys):            # a hash collision: never let two cases share a folder
+        raise RuntimeError("two different cases have the same key")
     out = Path(out).resolve()
+    if out.exists() and not out.is_dir():
+        raise ParameterError("out", str(out), "exists and is not a folder")
     build = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     table = SweepTable.load(out / TABLE)
-    order = [c.key for c in cases]
     todo = [c for c in cases if not table.done(c.key)]
     skipped = [c.key for c in cases if table.done(c.key)]
     start = time.perf_counter()
@@ -292,54 +354,84 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     failed: list[str] = []
     if todo:
         build_fmus(build)
+        tag = hashlib.sha1(str(out).encode()).hexdigest()[:6]     # tasks of two sweeps never mix
         with _client(workers, scheduler, len(todo)) as client:
             from distributed import as_completed
             try:
                 client.run(warm_up, str(build))
             except Exception as err:               # the cases will fail, each with its own error
                 logging.getLogger(__name__).warning("warming up the workers failed: %s", _one_line(err))
-            futures = {client.submit(run_case, c, str(out), str(build), section, key=f"pantocat-{c.key}",
+            futures = {client.submit(run_case, c, str(out), str(build), key=f"pantocat-{tag}-{c.key}",
                                      pure=False): c for c in todo}
-            for fut in as_completed(futures):
-                case = futures[fut]
-                if fut.status == "finished":
-                    row = fut.result()
-                else:                          # the worker died, or the task could not run
-                    row = {**case.blank_row(), "status": "failed", "error": _one_line(fut.exception())}
-                fut.release()
-                table.record(row, order)
-                ran.append(case.key)
-                if row["status"] != "ok":
-                    failed.append(case.key)
-                if progress:
-                    progress(len(skipped) + len(ran), len(cases), row)
-    table.write(order)
+            try:
+                for fut in as_completed(futures):
+                    case = futures[fut]
+                    if fut.status == "finished":
+                        row = fut.result()
+                    else:                          # the worker died, or the task was cancelled
+                        err = fut.exception() if fut.status == "error" else None
+                        row = {**case.blank_row(), "status": "failed",
+                               "error": _one_line(err) if err is not None else f"task {fut.status}"}
+                    fut.release()
+                    table.record(row, keys)
+                    ran.append(case.key)
+                    if row["status"] != "ok":
+                        failed.append(case.key)
+                    if progress:
+                        progress(len(skipped) + len(ran), len(cases), row)
+            except BaseException:                  # interrupted: leave nothing running
+                client.cancel(list(futures))
+                raise
+    table.write(keys)
     return SweepOutcome(table, ran, skipped, failed, time.perf_counter() - start)
 
 
 class _client:
-    """A Dask client on a new local cluster (closed on exit) or on an existing scheduler."""
+    """A Dask client on a new local cluster (closed on exit) or on an existing scheduler.
+
+    The local cluster's processes are started with SIGINT ignored, so that Ctrl-C in a terminal
+    (sent to the whole process group) interrupts the client only, which then closes the cluster.
+    A case that crashes its worker fails alone: no retries on the local cluster (an external
+    scheduler applies its own ``distributed.scheduler.allowed-failures``)."""
 
     def __init__(self, workers: int | None, scheduler: str | None, n_cases: int):
         self.workers, self.scheduler, self.n_cases = workers, scheduler, n_cases
         self.cluster = None
+        self.client = None
 
     def __enter__(self):
         import dask
         from distributed import Client, LocalCluster
-        dask.config.set({"distributed.scheduler.allowed-failures": 0})   # a crashing case fails alone
         for name in ("distributed", "dask"):           # its INFO chatter is not the user's business
             logging.getLogger(name).setLevel(logging.WARNING)
-        if self.scheduler:
-            self.client = Client(self.scheduler, timeout="20s")
+        self._config = dask.config.set({"distributed.scheduler.allowed-failures": 0})
+        try:
+            if self.scheduler:
+                try:
+                    self.client = Client(self.scheduler, timeout="20s")
+                except (OSError, ValueError, TypeError) as err:
+                    raise ClusterError(f"--scheduler {self.scheduler}: cannot connect ({_one_line(err)})") from None
+                return self.client
+            n = min(self.workers or os.cpu_count() or 1, self.n_cases)
+            main = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
+            finally:
+                if main:
+                    signal.signal(signal.SIGINT, previous)
+            self.client = Client(self.cluster)
             return self.client
-        n = self.workers or min(os.cpu_count() or 1, self.n_cases)
-        self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                    dashboard_address=None, silence_logs=logging.ERROR)
-        self.client = Client(self.cluster)
-        return self.client
+        except BaseException:
+            self.__exit__()
+            raise
 
     def __exit__(self, *exc) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        try:
+            if self.client is not None:
+                self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+        finally:
+            self._config.__exit__(None, None, None)

@@ -41,8 +41,28 @@ def test_cross_product_order_repeats_and_names():
     b = Case.make("seed-350", {"simulation.speed_kmh": 350.0, **TINY})
     assert a.key == b.key and a.key.startswith("seed-350_350")
     assert Case.make("seed-350", {"simulation.speed_kmh": 300.0}).key != a.key
+    # ... but on every digit of it, and on the analysis section
+    k = "catenary.droppers.spring_stiffness"
+    assert Case.make("seed-350", {k: 2100000.0}).key != Case.make("seed-350", {k: 2100001.0}).key
+    assert Case.make("seed-350", {}, (100.0, 200.0)).key != Case.make("seed-350", {}).key
     with pytest.raises(ParameterError, match="catenary.droppers.stiffness"):
         cross_product(["seed-350"], {"catenary.droppers.stiffness": [1.0]})
+    # every value is checked before anything runs, and the error names the case
+    with pytest.raises(ParameterError, match=r"spring_stiffness = -1.0: must be > 0 \(in the case"):
+        cross_product(["seed-350"], {k: [2.1e6, -1.0]})
+
+
+def test_list_values_and_edited_preset_files(tmp_path):
+    positions = [[4.5, 13.5, 22.5, 31.5, 40.5], [5.0, 14.0, 22.5, 31.0, 40.0]]
+    cases = cross_product(["seed-350"], {"catenary.line.dropper_positions": positions}, TINY)
+    assert len({c.key for c in cases}) == 2
+    assert [c.resolve().catenary.line.dropper_positions for c in cases] == [tuple(p) for p in positions]
+    from models.presets import preset_text
+    path = tmp_path / "line.toml"
+    path.write_text(preset_text("seed-350"), encoding="utf-8")
+    before = Case.make(str(path), {}).key
+    path.write_text(preset_text("seed-350").replace("tension = 30000.0", "tension = 29000.0"), encoding="utf-8")
+    assert Case.make(str(path), {}).key != before        # an edited preset is a new case
 
 
 def test_table_rewrites_atomically_and_keeps_order(tmp_path):
@@ -66,25 +86,29 @@ def test_table_rewrites_atomically_and_keeps_order(tmp_path):
 def test_two_worker_sweep_keeps_a_failing_case_apart_and_resumes(tmp_path):
     from master.run import run_fmus
     out = tmp_path / "sweep"
-    values = {"simulation.speed_kmh": [250.0, 350.0], "catenary.droppers.spring_stiffness": [2.1e6, -1.0]}
+    # a time step of 30 ms is a valid preset, but the 0-20 Hz analysis cannot be made from it: the
+    # case fails while it runs, on its worker
+    values = {"simulation.speed_kmh": [250.0, 350.0], "simulation.time_step": [1e-3, 0.03]}
     cases = cross_product(["seed-350"], values, TINY)
     seen = []
     outcome = run_sweep(cases, out, workers=2, progress=lambda d, n, row: seen.append((d, n)))
     assert seen[0] == (0, 4) and seen[-1] == (4, 4)
     rows = {r["case"]: r for r in _read(out / "summary.csv")}
     assert len(rows) == 4
-    bad = [c for c in cases if dict(c.changes)["catenary.droppers.spring_stiffness"] < 0]
+    bad = [c for c in cases if dict(c.changes)["simulation.time_step"] == 0.03]
     good = [c for c in cases if c not in bad]
     assert sorted(outcome.failed) == sorted(c.key for c in bad)
     for c in bad:
-        assert rows[c.key]["status"] == "failed"
-        assert "catenary.droppers.spring_stiffness" in rows[c.key]["error"]
+        assert rows[c.key]["status"] == "failed" and rows[c.key]["results"] == ""
+        assert "Nyquist" in rows[c.key]["error"]
+        assert not (out / "cases" / c.key).exists()
     for c in good:
         row = rows[c.key]
         assert row["status"] == "ok" and row["error"] == ""
         summary = json.loads((out / row["results"] / "summary.json").read_text())
         assert float(row["contact_mean_N"]) == summary["contact_force"]["mean"]
         assert float(row["cpu_s"]) > 0
+    assert len({r["worker"] for r in rows.values()}) == 2          # both workers ran cases
     # the worker ran the case it was given: same result as a direct run of that preset
     ref = run_fmus(good[1].resolve())
     with __import__("numpy").load(out / rows[good[1].key]["results"] / "timeseries.npz") as data:
@@ -97,11 +121,12 @@ def test_two_worker_sweep_keeps_a_failing_case_apart_and_resumes(tmp_path):
 
 
 def test_interrupted_sweep_resumes_from_its_table(tmp_path):
+    """Ctrl-C in a terminal (SIGINT to the whole process group), then the same command again."""
     out = tmp_path / "sweep"
     args = ["sweep", "--speed", "200,250,300,350", "--duration", "0.3", "--set", "simulation.start_position=90",
             "--workers", "1", "--out", str(out)]
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    proc = subprocess.Popen([sys.executable, "-m", "master", *args], cwd=ROOT, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "master", *args], cwd=ROOT, env=env, start_new_session=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     table = out / "summary.csv"
     deadline = time.monotonic() + 300
@@ -109,27 +134,40 @@ def test_interrupted_sweep_resumes_from_its_table(tmp_path):
         if table.is_file() and any(r["status"] == "ok" for r in _read(table)):
             break
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
-    done_before = [r["case"] for r in _read(table) if r["status"] == "ok"]
+    assert "Traceback" not in err and "interrupted" in err
+    done_before = {r["case"]: r["results"] for r in _read(table) if r["status"] == "ok"}
     assert 1 <= len(done_before) < 4, "the sweep was not interrupted"
+    stamps = {k: (out / v / "summary.json").stat().st_mtime_ns for k, v in done_before.items()}
     res = _cli(*args)
     assert res.returncode == 0, res.stderr
     rows = _read(table)
     assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
     assert f"resuming: {len(done_before)} of 4 cases already done" in res.stderr
     assert f"({len(done_before)} from before, {4 - len(done_before)} run now" in res.stdout
+    # the finished cases were not run again
+    assert all((out / done_before[k] / "summary.json").stat().st_mtime_ns == t for k, t in stamps.items())
 
 
-def test_sweep_cli_user_mistakes():
-    res = _cli("sweep", "--set", "catenary.nothing=1,2", "--out", "/nonexistent/never")
-    assert res.returncode == 2 and "catenary.nothing" in res.stderr and "Traceback" not in res.stderr
-    res = _cli("sweep", "--dropper", "rod,cable")
-    assert res.returncode == 2 and "'cable'" in res.stderr
-    res = _cli("sweep", "--speed", "fast")
-    assert res.returncode == 2 and "--speed" in res.stderr
-    assert not Path("/nonexistent/never").exists()
+def test_sweep_cli_user_mistakes(tmp_path):
+    never = tmp_path / "never"
+    for args, text in ((["--set", "catenary.nothing=1,2"], "catenary.nothing"),
+                       (["--dropper", "rod,cable"], "'cable'"), (["--speed", "fast"], "--speed"),
+                       (["--duration", "-1"], "simulation.duration"),
+                       (["--duration", "0.3", "--set", "simulation.duration=1"], "both given"),
+                       (["--speed", "350", "--duration", "4", "--set", "simulation.start_position=800"],
+                        "would leave the"),
+                       (["--scheduler", "foo", "--duration", "0.3", "--set", "simulation.start_position=90"],
+                        "--scheduler foo")):
+        res = _cli("sweep", *args, "--out", str(never))
+        assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
+        assert not never.exists()
+    afile = tmp_path / "afile"
+    afile.write_text("keep me")
+    res = _cli("sweep", "--duration", "0.3", "--set", "simulation.start_position=90", "--out", str(afile))
+    assert res.returncode == 2 and "not a folder" in res.stderr and afile.read_text() == "keep me"
 
 
 def test_sweep_on_an_existing_cluster(tmp_path):

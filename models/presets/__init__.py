@@ -132,19 +132,24 @@ def available_presets() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".toml"))
 
 
-def load_preset(name_or_path: str | Path) -> Preset:
-    """Load a shipped preset by name (``en50318-2002``) or a TOML file by path."""
+def preset_text(name_or_path: str | Path) -> str:
+    """The TOML text of a shipped preset (by name) or of a preset file (by path)."""
     text_source = str(name_or_path)
     if text_source.endswith(".toml") or "/" in text_source or Path(text_source).exists():
         path = Path(text_source)
         if not path.is_file():
             raise ParameterError("preset", text_source, "no such file")
-        text = path.read_text(encoding="utf-8")
-    else:
-        names = available_presets()
-        if text_source not in names:
-            raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
-        text = resources.files(__name__).joinpath(text_source + ".toml").read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8")
+    names = available_presets()
+    if text_source not in names:
+        raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
+    return resources.files(__name__).joinpath(text_source + ".toml").read_text(encoding="utf-8")
+
+
+def load_preset(name_or_path: str | Path) -> Preset:
+    """Load a shipped preset by name (``en50318-2002``) or a TOML file by path."""
+    text_source = str(name_or_path)
+    text = preset_text(text_source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

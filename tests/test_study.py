@@ -34,7 +34,7 @@ def test_rainflow_counts_known_histories():
 def short_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    res = subprocess.run([sys.executable, "-m", "master", "study", "--duration", "1.6", "--speeds", "300,350",
+    res = subprocess.run([sys.executable, "-m", "master", "study", "--duration", "2.0", "--speeds", "350,300",
                           "--kid", "1.5e6,2.1e6,3e6", "--workers", "2", "--out", str(out)],
                          cwd=ROOT, capture_output=True, text=True, env=env, timeout=900)
     assert res.returncode == 0, res.stderr
@@ -44,21 +44,33 @@ def short_study(tmp_path_factory):
 def test_study_writes_report_and_comparison(short_study):
     out, res = short_study
     data = json.loads((out / "study.json").read_text())
-    assert "findings agree with the paper's" in res.stdout
+    assert "findings of the paper's" in res.stdout
     html = (out / "report.html").read_text()
-    for name in ("fig4_middle_dropper", "fig6_contact_force", "fig7_span_droppers", "fig8_spring_stiffness",
-                 "fig9_dropper3_speeds", "fig10_dropper4_speeds", "fig11_speed_differences", "fatigue"):
+    for name in ("fig4_middle_dropper", "fig5_dropper_statistics", "fig6_contact_force", "fig7_span_droppers",
+                 "fig8_spring_stiffness", "fig9_dropper3_speeds", "fig10_dropper4_speeds", "fig11_speed_differences",
+                 "fatigue", "fatigue_spectra"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 5000
         assert f"figures/{name}.png" in html
     rows = data["comparison"]
-    assert len(rows) == 8 and all(r["verdict"] in ("agrees", "DIFFERS") for r in rows)
-    for r in rows:                       # every verdict shown in the report, differing ones named
-        assert html.count(r["topic"].split(" (")[0]) >= 1
-    assert ("differ from the paper's" in html) == any(r["verdict"] == "DIFFERS" for r in rows)
-    # 8 runs: 2 speeds x 3 models + 2 stiffnesses (2100 kN/m is the preset's own spring case)
+    assert len(rows) == 9
+    verdicts = {r["topic"]: r["verdict"] for r in rows}
+    # 300 and 350 km/h only: the speed trend of Fig. 11 needs 250 and 400 km/h
+    assert verdicts["spring vs rod at droppers 3 and 4 (Fig. 11)"] == "not tested"
+    assert set(verdicts.values()) <= {"agrees", "DIFFERS", "not tested"}
+    differing = [t for t, v in verdicts.items() if v == "DIFFERS"]
+    if differing:
+        summary_line = html[html.index("findings differ from the paper's"):].split("</p>")[0]
+        assert all(t in summary_line for t in differing)
+    # speeds sorted; 8 runs: 2 speeds x 3 models + 2 stiffnesses (2100 kN/m is the preset's own)
+    assert data["config"]["speeds_kmh"] == [300.0, 350.0]
     assert len(list((out / "runs" / "cases").iterdir())) == 8
     cpu = data["cpu_time_s"]
     assert all(cpu[m][v] > 0 for m in cpu for v in cpu[m])
+    # a load spectrum for every dropper in the section: its cycles add up to the counted ones
+    edges = data["fatigue_spectrum_edges_N"]
+    for d in data["fatigue"]["350.0"]["spring"]:
+        assert len(d["spectrum"]) == len(edges) - 1
+        assert sum(d["spectrum"]) >= d["cycles"] - 1e-9
 
 
 def test_study_numbers_follow_from_the_runs(short_study):
@@ -94,10 +106,59 @@ def test_study_numbers_follow_from_the_runs(short_study):
     assert np.isclose(fat[(3, 3)]["damage"], np.sum(c[keep] * r[keep] ** 5.0), rtol=1e-9)
 
 
+def _fake_results(speeds, kids, spring_pct, spring_by_dropper=None):
+    """A study result with the spring model off the rod by ``spring_pct`` % everywhere (or per
+    dropper of span 3), and beam = rod."""
+    def pair(pct):
+        return {"max_vs_rod_pct": pct, "mean_vs_rod_pct": pct, "raw_max_vs_rod_pct": pct}
+    rod, beam = pair(0.0), pair(0.0)
+    by_dropper = spring_by_dropper or {i: spring_pct for i in range(1, 6)}
+    contact = {"max_abs_diff_pct": 0.5}
+    return {
+        "config": {"duration_s": 8.0},
+        "contact_force": {str(v): {"rod": contact, "beam": contact, "spring": contact} for v in speeds},
+        "middle_dropper": {"rod": rod, "beam": beam, "spring": pair(by_dropper[3])},
+        "speed_droppers": {i: {str(v): {"rod": rod, "beam": beam, "spring": pair(spring_pct * v / 400.0)}
+                               for v in speeds} for i in ("3", "4")},
+        "k_id": {i: {f"{k:g}": pair(spring_pct * 1.5e6 / k) for k in kids} for i in ("2", "3")},
+        "span_droppers": {str(i): {"rod": rod, "beam": beam, "spring": pair(p)} for i, p in by_dropper.items()},
+        "cpu_time_s": {"rod": {str(v): 1.0 for v in speeds}, "beam": {str(v): 1.8 for v in speeds},
+                       "spring": {str(v): 1.0 for v in speeds}}}
+
+
+def test_verdicts_follow_the_numbers():
+    from master.study import StudyConfig, compare_with_paper
+    cfg = StudyConfig(speeds=(250.0, 300.0, 350.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
+
+    def verdicts(res):
+        return {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(cfg, res)}
+    # models that never differ: every finding about the spring model's error is refused
+    none = verdicts(_fake_results(cfg.speeds, cfg.k_id, 0.0))
+    for topic in ("validation dropper, spring", "spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3",
+                  "spring stiffness, dropper 2", "five droppers of span 3"):
+        assert none[topic] == "DIFFERS", topic
+    assert none["contact force, three models"] == "agrees" and none["beam vs rod at droppers 3 and 4"] == "agrees"
+    assert none["CPU time"] == "agrees"
+    # spring differences of the paper's size agree (6.1 % at 250 km/h rising to 9.7 % at 400 km/h,
+    # 8 % at the middle dropper, 30 % at the end ones); 9.7 % at dropper 2 and 1500 kN/m is not
+    # within a factor of two of the paper's 45 %: differs
+    paper = verdicts(_fake_results(cfg.speeds, cfg.k_id, 9.7, {1: 30.0, 2: 8.0, 3: 8.0, 4: 8.0, 5: 30.0}))
+    assert paper["validation dropper, spring"] == "agrees"
+    assert paper["spring vs rod at droppers 3 and 4"] == "agrees"
+    assert paper["five droppers of span 3"] == "agrees"
+    assert paper["spring stiffness, dropper 2"] == "DIFFERS"
+    # a configuration without the speeds or stiffnesses a finding needs: not tested, never agrees
+    short = StudyConfig(speeds=(350.0,), k_id=(2.5e6,))
+    rows = {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(short, _fake_results((350.0,), (2.5e6,), 9.7))}
+    for topic in ("spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3", "spring stiffness, dropper 2"):
+        assert rows[topic] == "not tested", topic
+
+
 def test_study_user_mistakes():
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     for args, text in ((["--speeds", "300,-5"], "--speeds"), (["--kid", "abc"], "--kid"),
-                       (["--preset", "nowhere"], "preset")):
+                       (["--preset", "nowhere"], "preset"), (["--duration", "1.0"], "half a span past span 3"),
+                       (["--kid", "-2e6"], "--kid")):
         res = subprocess.run([sys.executable, "-m", "master", "study", *args, "--out", "/nonexistent/study"],
                              cwd=ROOT, capture_output=True, text=True, env=env, timeout=120)
         assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -58,6 +59,9 @@ def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = 
     summary = summarize(result, inputs, section)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(tmp, 0o777 & ~mask)               # as a folder made by mkdir (mkdtemp makes it private)
     try:
         preset_text = result.preset.replace(**{"simulation.dropper_model": result.dropper_model}).to_toml()
         (tmp / "inputs.toml").write_text(preset_text, encoding="utf-8")

@@ -39,10 +39,9 @@ K_NAME = "catenary.droppers.spring_stiffness"
 K_ID = (1.0e6, 1.5e6, 2.1e6, 2.5e6, 3.0e6)
 SPAN = 3                     # the paper's measured span; its droppers are numbered 1–5 from the left
 MIDDLE = 3                   # the validation dropper: the middle one of span 3
-#: the start of a run excites a transient that decays over about five spans (seen in the fatigue
-#: figure: the droppers' equivalent range levels off past there); position-in-span statistics
-#: leave out the spans this close to the start
-STEADY_SPANS = 6
+#: droppers passed less than this many spans before the run ends miss part of their free vibration
+#: after the passage (their cycles are cut short): position-in-span statistics leave them out
+TAIL_SPANS = 2
 #: width of the force-range bins of the load spectra, N
 SPECTRUM_BIN = 10.0
 #: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
@@ -261,24 +260,28 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
                              "x": float(s["dropper_x"][j]), **fatigue.summarize(r, c, cfg.exponent),
                              "spectrum": fatigue.spectrum(r, c, edges).tolist()} for j, (r, c) in counted[(m, v)]]
         out["fatigue"][str(v)] = per_model
-    # the same by position in the span, averaged over the spans past the start transient
+    # the same by position in the span, averaged over the section's droppers that were passed at
+    # least TAIL_SPANS spans before the run ended
     out["fatigue_by_position"] = {}
     for v in speeds:
         run = base[("rod", v)]
-        steady_from = float(run.folder.series["position"][0]) + STEADY_SPANS * run.folder.span_length
+        lo = run.folder.summary["analysis_section_m"][0]
+        hi = float(run.folder.series["position"][-1]) - TAIL_SPANS * run.folder.span_length
         out["fatigue_by_position"][str(v)] = {
             m: {str(i): _mean_or_nan([d["equivalent_range"] for d in out["fatigue"][str(v)][m]
-                                      if d["index"] == i and d["x"] >= steady_from])
+                                      if d["index"] == i and lo <= d["x"] <= hi])
                 for i in range(1, n_droppers + 1)} for m in MODELS}
-        out["fatigue_by_position"][str(v)]["steady_from_m"] = steady_from
-    # how much the start's transient adds: the section's first span against steady running
+        out["fatigue_by_position"][str(v)]["from_m"] = lo
+        out["fatigue_by_position"][str(v)]["to_m"] = hi
+    # whether the start of the run adds to the cycles: the section's first span against the rest
     run = base[("rod", v0)]
-    lo = run.folder.summary["analysis_section_m"][0]
+    pos = out["fatigue_by_position"][str(v0)]
+    lo, hi, L = pos["from_m"], pos["to_m"], run.folder.span_length
     fat = out["fatigue"][str(v0)]["rod"]
-    first = [d["equivalent_range"] for d in fat if lo <= d["x"] < lo + run.folder.span_length]
-    steady = [d["equivalent_range"] for d in fat if d["x"] >= out["fatigue_by_position"][str(v0)]["steady_from_m"]]
+    first = [d["equivalent_range"] for d in fat if lo <= d["x"] < lo + L]
+    rest = [d["equivalent_range"] for d in fat if lo + L <= d["x"] <= hi]
     out["start_transient"] = {"first_span_from_m": lo, "first_span_equivalent_range_N": _mean_or_nan(first),
-                              "steady_equivalent_range_N": _mean_or_nan(steady)}
+                              "rest_equivalent_range_N": _mean_or_nan(rest)}
     out["comparison"] = compare_with_paper(cfg, out)
     return out
 
@@ -629,8 +632,9 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
                     [[int(i), float(v), m, d["max"], d["max_vs_rod_pct"], d["raw_max"], d["raw_max_vs_rod_pct"]]
                      for i, per_v in res["speed_droppers"].items() for v, row in per_v.items() for m, d in row.items()]),
              "<h2>CPU time (Table 1)</h2>",
-             "<p>Ours: CPU time of the worker process for the whole case (model build, static start, FMU "
-             "co-simulation, results), one case per core. The paper's: MATLAB ode15s, 8 s simulated.</p>",
+             "<p>Ours: CPU time of the simulation (model build, static start and FMU co-simulation, not writing "
+             "the results), in the worker thread that ran it; cases run side by side, one per worker. The paper's: "
+             "MATLAB ode15s, 8 s simulated.</p>",
              _table(["speed (km/h)", "rod, ours (s)", "beam, ours (s)", "spring, ours (s)", "beam/rod, ours",
                      "rod, paper (s)", "beam, paper (s)", "beam/rod, paper"],
                     [[float(v), res["cpu_time_s"]["rod"][v], res["cpu_time_s"]["beam"][v], res["cpu_time_s"]["spring"][v],
@@ -658,17 +662,18 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
 def _transient_paragraph(res: dict[str, Any]) -> str:
     st = res["start_transient"]
     v0 = res["config"]["reference_speed_kmh"]
-    steady_from = res["fatigue_by_position"][str(v0)]["steady_from_m"]
-    if not math.isfinite(st["steady_equivalent_range_N"]):
-        return (f"<p>The runs end before {steady_from:.0f} m, where steady running is taken to begin "
-                f"({STEADY_SPANS} spans past the start): no averages by position in the span.</p>")
-    ratio = st["first_span_equivalent_range_N"] / st["steady_equivalent_range_N"]
-    return (f"<p>At {v0:g} km/h (rod), the droppers of the section's first span (from {st['first_span_from_m']:.0f} m) "
-            f"have a mean ΔF_eq of {st['first_span_equivalent_range_N']:.0f} N, against "
-            f"{st['steady_equivalent_range_N']:.0f} N from {steady_from:.0f} m on ({ratio:.2f} times): "
-            + ("the start of the run, where the pantograph is set going, adds a transient there (right-hand figure). "
-               if ratio > 1.1 else "the start of the run adds little there. ")
-            + f"By position in the span, averaged over the spans from {steady_from:.0f} m on:</p>")
+    pos = res["fatigue_by_position"][str(v0)]
+    if not math.isfinite(st["rest_equivalent_range_N"]) or not math.isfinite(st["first_span_equivalent_range_N"]):
+        return (f"<p>The runs are too short for averages by position in the span (droppers passed at least "
+                f"{TAIL_SPANS} spans before the end of the run, beyond the section's first span).</p>")
+    ratio = st["first_span_equivalent_range_N"] / st["rest_equivalent_range_N"]
+    return (f"<p>At {v0:g} km/h (rod), the droppers of the section's first span (from {st['first_span_from_m']:.0f} m, "
+            f"nearest the start of the run) have a mean ΔF_eq of {st['first_span_equivalent_range_N']:.0f} N, against "
+            f"{st['rest_equivalent_range_N']:.0f} N further on ({ratio:.2f} times): "
+            + ("the start of the run adds a transient there. " if ratio > 1.1 else
+               "the start of the run adds little. " if ratio > 0.9 else "those droppers see smaller cycles. ")
+            + f"Droppers passed within {TAIL_SPANS} spans of the end of the run miss part of their free vibration "
+            f"(right-hand figure). By position in the span, averaged over {pos['from_m']:.0f}–{pos['to_m']:.0f} m:</p>")
 
 
 def _why_paragraph(res: dict[str, Any]) -> str:

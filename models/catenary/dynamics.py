@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 from scipy.sparse.linalg import splu
 
 from models.catenary.assembly import to_banded_upper
@@ -173,6 +173,14 @@ class CatenaryStepper(StepperBase):
         if info != 0:
             raise np.linalg.LinAlgError(f"effective matrix not positive definite (dpbtrf info {info})")
         self._chol = chol
+        # K_eff = UᵀU = Wᵀ D² W with W = D⁻¹U unit upper triangular (D = diag U): a one-vector
+        # solve is then two unit-diagonal banded solves and a scaling, with no division on the
+        # latency-bound recurrences (about a third faster than dpbtrs here)
+        kd = self.half_bandwidth
+        rows = np.arange(n)[None, :] - kd + np.arange(kd + 1)[:, None]     # row index of each stored entry
+        diag = chol[kd]
+        self._unit_chol = np.asfortranarray(np.where(rows >= 0, chol / diag[np.maximum(rows, 0)], 0.0))
+        self._inv_diag2 = 1.0 / diag ** 2
         # r_n = M·pm + C·pc + K·pk with (pm, pc, pk) linear in (x, v, a) and C = αM + βK
         am, af = c.alpha_m, c.alpha_f
         pm = np.array([(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am])
@@ -240,10 +248,14 @@ class CatenaryStepper(StepperBase):
         self._bind()
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        x, info = lapack.dpbtrs(self._chol, rhs if rhs.ndim == 2 else rhs[:, None])
+        if rhs.ndim == 1:
+            z = blas.dtbsv(self.half_bandwidth, self._unit_chol, rhs, trans=1, diag=1)
+            z *= self._inv_diag2
+            return blas.dtbsv(self.half_bandwidth, self._unit_chol, z, trans=0, diag=1, overwrite_x=1)
+        x, info = lapack.dpbtrs(self._chol, rhs)
         if info != 0:
             raise np.linalg.LinAlgError(f"banded solve failed (dpbtrs info {info})")
-        return x if rhs.ndim == 2 else x[:, 0]
+        return x
 
     #: contact-wire elements whose influence columns are computed together
     CHUNK = 64

@@ -340,6 +340,11 @@ def _sweep_progress(quiet: bool):
     return show
 
 
+def _check_build_dir(path: Path | None) -> None:
+    if path is not None and path.exists() and not path.is_dir():
+        raise UsageError(f"--build-dir {path}: exists and is not a folder")
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from master.sweep import TABLE, cross_product, run_sweep
     if args.workers is not None and args.workers < 1:
@@ -354,6 +359,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 raise UsageError(f"--set {name} and --{name.split('.')[1].replace('_', '-')} both given")
             common[name] = value
     presets = [p for tok in (args.preset or ["seed-350"]) for p in _split_list(tok)]
+    if not presets:
+        raise UsageError("--preset: no presets given")
+    _check_build_dir(args.build_dir)
     cases = cross_product(presets, values, common, args.section)
     outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir,
                         _sweep_progress(args.quiet))
@@ -385,6 +393,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise UsageError(f"--wohler-exponent {args.wohler_exponent}: must be > 0")
     from models.presets import load_preset
     load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
+    _check_build_dir(args.build_dir)
     cfg = study.StudyConfig(preset=args.preset,
                             speeds=tuple(_numbers("speeds", args.speeds) or study.SPEEDS),
                             k_id=tuple(_numbers("kid", args.kid) or study.K_ID),

@@ -47,7 +47,7 @@ STAT_COLUMNS = {
     "contact_max_N": "contact_force.max", "contact_min_N": "contact_force.min",
     "contact_loss_pct": "contact_force.loss_pct", "uplift_at_support_max_m": "uplift_at_support_max",
 }
-FIXED_COLUMNS = ["case", "status", "preset", "dropper_model", "speed_kmh"]
+FIXED_COLUMNS = ["case", "status", "preset", "preset_digest", "section_m", "dropper_model", "speed_kmh"]
 TAIL_COLUMNS = [*STAT_COLUMNS, "droppers_slack", "dropper_force_max_N", "dropper_force_min_N",
                 "wall_s", "cpu_s", "real_time_factor", "worker", "results", "error"]
 
@@ -59,22 +59,25 @@ class ClusterError(RuntimeError):
 @dataclass(frozen=True)
 class Case:
     """One run of a sweep: a preset (shipped name or TOML path), dotted-name changes and the
-    analysis section (None: the default). ``preset_digest`` is a hash of the preset's text, so an
-    edited preset file makes new cases."""
+    analysis section (None: the default). The preset's text travels with the case (a worker needs
+    no preset file, and a file edited during a sweep does not change a case already made);
+    ``preset_digest``, its hash, is part of the key, so an edited preset file makes new cases."""
 
     preset: str
     changes: tuple[tuple[str, Any], ...] = ()
     section: tuple[float, float] | None = None
     preset_digest: str = ""
+    preset_text: str = field(default="", repr=False, compare=False)
 
     @classmethod
     def make(cls, preset: str, changes: dict[str, Any], section: tuple[float, float] | None = None) -> "Case":
         from models.presets import preset_text
         if Path(preset).suffix == ".toml":
             preset = str(Path(preset).resolve())
-        digest = hashlib.sha1(preset_text(preset).encode()).hexdigest()[:12]
+        text = preset_text(preset)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:12]
         frozen = tuple(sorted((k, _freeze(v)) for k, v in changes.items()))
-        return cls(preset, frozen, None if section is None else (float(section[0]), float(section[1])), digest)
+        return cls(preset, frozen, None if section is None else (float(section[0]), float(section[1])), digest, text)
 
     @property
     def key(self) -> str:
@@ -102,13 +105,15 @@ class Case:
 
     def blank_row(self) -> dict[str, Any]:
         ch = dict(self.changes)
-        return {"case": self.key, "preset": Path(self.preset).stem,
+        return {"case": self.key, "preset": Path(self.preset).stem, "preset_digest": self.preset_digest,
+                "section_m": "" if self.section is None else f"{self.section[0]:g}:{self.section[1]:g}",
                 "dropper_model": ch.get(ALIASES["dropper"], ""), "speed_kmh": ch.get(ALIASES["speed"], ""),
                 **self.parameters}
 
     def resolve(self):
-        from models.presets import load_preset
-        return load_preset(self.preset).replace(**{k: _thaw(v) for k, v in self.changes})
+        from models.presets import load_preset, preset_from_text
+        base = preset_from_text(self.preset_text, self.preset) if self.preset_text else load_preset(self.preset)
+        return base.replace(**{k: _thaw(v) for k, v in self.changes})
 
 
 def _freeze(value: Any) -> Any:
@@ -160,9 +165,23 @@ def cross_product(presets: list[str], values: dict[str, list[Any]], common: dict
 
 
 def check_case(case: Case) -> None:
-    """Raise ParameterError (its message naming the case) unless the case's preset is valid."""
+    """Raise ParameterError (its message naming the case) unless the case's preset is valid and its
+    run can be analysed: an analysis section within the travelled part of the line, a time step
+    fine enough for the 0–20 Hz statistics."""
+    from master.analysis import CUTOFF_HZ, default_section
     try:
-        case.resolve()
+        preset = case.resolve()
+        sim, line = preset.simulation, preset.catenary.line
+        start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
+        if case.section is None:
+            default_section(line.span_length, line.n_spans, start, end)
+        elif case.section[1] < start or case.section[0] > end:
+            raise ParameterError("section", f"{case.section[0]:g}:{case.section[1]:g}",
+                                 f"the pantograph runs over {start:g}–{end:.1f} m only")
+        step = sim.output_step or sim.time_step
+        if not step < 0.5 / CUTOFF_HZ:
+            raise ParameterError("simulation.time_step", step, f"too coarse for the 0–{CUTOFF_HZ:g} Hz analysis "
+                                 f"(must be below {0.5 / CUTOFF_HZ:g} s)")
     except ParameterError as err:
         combo = ", ".join(f"{k}={_fmt(v)}" for k, v in case.changes)
         raise ParameterError(err.field, err.value, f"{err.reason} (in the case {combo})") from None
@@ -272,7 +291,11 @@ class SweepTable:
         table = cls(Path(path))
         if table.path.is_file():
             with open(table.path, newline="", encoding="utf-8") as fh:
-                for row in csv.DictReader(fh):
+                reader = csv.DictReader(fh)
+                if "case" not in (reader.fieldnames or []) or "status" not in (reader.fieldnames or []):
+                    raise ParameterError("out", str(table.path.parent), f"holds a {table.path.name} that is not a "
+                                         "sweep table (choose another folder)")
+                for row in reader:
                     table.rows[row["case"]] = row
         return table
 
@@ -301,17 +324,20 @@ class SweepTable:
                 w.writeheader()
                 for k in keys:
                     w.writerow({c: _cell(v) for c, v in self.rows[k].items()})
-            os.chmod(tmp, 0o666 & ~_umask())
+            os.chmod(tmp, 0o666 & ~_UMASK)
             os.replace(tmp, self.path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
 
 
-def _umask() -> int:
-    mask = os.umask(0)
+def _read_umask() -> int:
+    mask = os.umask(0)          # read once, at import: os.umask can only be read by setting it
     os.umask(mask)
     return mask
+
+
+_UMASK = _read_umask()
 
 
 def _cell(value: Any) -> Any:
@@ -343,6 +369,7 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     out = Path(out).resolve()
     if out.exists() and not out.is_dir():
         raise ParameterError("out", str(out), "exists and is not a folder")
+    _check_can_make(out)
     build = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     table = SweepTable.load(out / TABLE)
     todo = [c for c in cases if not table.done(c.key)]
@@ -361,11 +388,24 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
                 client.run(warm_up, str(build))
             except Exception as err:               # the cases will fail, each with its own error
                 logging.getLogger(__name__).warning("warming up the workers failed: %s", _one_line(err))
-            futures = {client.submit(run_case, c, str(out), str(build), key=f"pantocat-{tag}-{c.key}",
-                                     pure=False): c for c in todo}
+            # as many cases in flight as the cluster has threads: a worker never holds a queued
+            # case, so a case that kills its worker fails alone, and Ctrl-C has little to cancel
+            slots = max(1, sum(client.nthreads().values()))
+            queue = list(todo)
+            futures: dict[Any, Case] = {}
+
+            def submit() -> Any:
+                case = queue.pop(0)
+                fut = client.submit(run_case, case, str(out), str(build), key=f"pantocat-{tag}-{case.key}", pure=False)
+                futures[fut] = case
+                return fut
+
+            running = as_completed([submit() for _ in range(min(slots, len(queue)))])
             try:
-                for fut in as_completed(futures):
-                    case = futures[fut]
+                for fut in running:
+                    case = futures.pop(fut)
+                    if queue:
+                        running.add(submit())
                     if fut.status == "finished":
                         row = fut.result()
                     else:                          # the worker died, or the task was cancelled
@@ -386,13 +426,34 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     return SweepOutcome(table, ran, skipped, failed, time.perf_counter() - start)
 
 
+def dask_setup(worker) -> None:
+    """Run by each worker process of the local cluster as it starts (a Dask preload), restarts
+    included: Ctrl-C in the terminal is the client's to handle."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _check_can_make(folder: Path) -> None:
+    """Raise ParameterError unless ``folder`` is, or can be made as, a writable folder (nothing is
+    made here)."""
+    parent = folder
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ParameterError("out", str(folder), f"cannot be made ({parent} is a file)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ParameterError("out", str(folder), f"cannot be made or written ({parent} is not writable)")
+
+
 class _client:
     """A Dask client on a new local cluster (closed on exit) or on an existing scheduler.
 
-    The local cluster's processes are started with SIGINT ignored, so that Ctrl-C in a terminal
-    (sent to the whole process group) interrupts the client only, which then closes the cluster.
-    A case that crashes its worker fails alone: no retries on the local cluster (an external
-    scheduler applies its own ``distributed.scheduler.allowed-failures``)."""
+    The local cluster's processes ignore SIGINT (from their start, and through :func:`dask_setup`
+    in workers the nanny restarts), so that Ctrl-C in a terminal (sent to the whole process group)
+    interrupts the client only, which then closes the cluster. A case that crashes its worker fails
+    alone on the local cluster: no retries (an external scheduler applies its own
+    ``allowed-failures``), and :func:`run_sweep` keeps no more cases in flight than there are
+    worker threads."""
 
     def __init__(self, workers: int | None, scheduler: str | None, n_cases: int):
         self.workers, self.scheduler, self.n_cases = workers, scheduler, n_cases
@@ -404,6 +465,8 @@ class _client:
         from distributed import Client, LocalCluster
         for name in ("distributed", "dask"):           # its INFO chatter is not the user's business
             logging.getLogger(name).setLevel(logging.WARNING)
+        # a case that crashes its worker fails alone: no retries (local cluster; an external
+        # scheduler keeps its own setting)
         self._config = dask.config.set({"distributed.scheduler.allowed-failures": 0})
         try:
             if self.scheduler:
@@ -417,7 +480,8 @@ class _client:
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
             try:
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.ERROR)
+                                            dashboard_address=None, silence_logs=logging.ERROR,
+                                            preload=[__name__])     # dask_setup below, in each worker
             finally:
                 if main:
                     signal.signal(signal.SIGINT, previous)

@@ -83,41 +83,58 @@ def test_table_rewrites_atomically_and_keeps_order(tmp_path):
     assert again.done("b") and not again.done("a") and not again.done("c")
 
 
-def test_two_worker_sweep_keeps_a_failing_case_apart_and_resumes(tmp_path):
+def test_two_worker_sweep_keeps_a_crashed_case_apart_and_resumes(tmp_path):
+    """Two workers; one is killed while it runs a case: that case alone fails, the others finish,
+    and a second sweep runs only the failed one."""
+    import threading
+    import dask
+    from distributed import Client, LocalCluster
     from master.run import run_fmus
     out = tmp_path / "sweep"
-    # a time step of 30 ms is a valid preset, but the 0-20 Hz analysis cannot be made from it: the
-    # case fails while it runs, on its worker
-    values = {"simulation.speed_kmh": [250.0, 350.0], "simulation.time_step": [1e-3, 0.03]}
-    cases = cross_product(["seed-350"], values, TINY)
-    seen = []
-    outcome = run_sweep(cases, out, workers=2, progress=lambda d, n, row: seen.append((d, n)))
-    assert seen[0] == (0, 4) and seen[-1] == (4, 4)
+    cases = cross_product(["seed-350"], {"simulation.speed_kmh": [250.0, 300.0, 350.0, 400.0]},
+                          {"simulation.duration": 2.0, "simulation.start_position": 90.0})
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        seen, result = [], {}
+        sweep = threading.Thread(target=lambda: result.update(outcome=run_sweep(
+            cases, out, scheduler=cluster.scheduler_address, progress=lambda d, n, row: seen.append((d, n)))))
+        sweep.start()
+        killed = None
+        deadline = time.monotonic() + 300
+        while killed is None and time.monotonic() < deadline and sweep.is_alive():
+            running = {w: keys for w, keys in client.processing().items() if any("pantocat-" in k for k in keys)}
+            if running:
+                address = sorted(running)[0]
+                pids = client.run(os.getpid)
+                killed = next(k for k in running[address] if "pantocat-" in k)
+                os.kill(pids[address], signal.SIGKILL)
+            time.sleep(0.02)
+        sweep.join(timeout=300)
+    outcome = result["outcome"]
+    assert killed is not None and seen[0] == (0, 4) and seen[-1] == (4, 4)
     rows = {r["case"]: r for r in _read(out / "summary.csv")}
     assert len(rows) == 4
-    bad = [c for c in cases if dict(c.changes)["simulation.time_step"] == 0.03]
-    good = [c for c in cases if c not in bad]
-    assert sorted(outcome.failed) == sorted(c.key for c in bad)
-    for c in bad:
-        assert rows[c.key]["status"] == "failed" and rows[c.key]["results"] == ""
-        assert "Nyquist" in rows[c.key]["error"]
-        assert not (out / "cases" / c.key).exists()
+    assert len(outcome.failed) == 1 and killed.endswith(outcome.failed[0])      # that case alone
+    bad = rows[outcome.failed[0]]
+    assert bad["status"] == "failed" and "KilledWorker" in bad["error"] and bad["results"] == ""
+    good = [c for c in cases if c.key != outcome.failed[0]]
     for c in good:
         row = rows[c.key]
         assert row["status"] == "ok" and row["error"] == ""
         summary = json.loads((out / row["results"] / "summary.json").read_text())
         assert float(row["contact_mean_N"]) == summary["contact_force"]["mean"]
         assert float(row["cpu_s"]) > 0
-    assert len({r["worker"] for r in rows.values()}) == 2          # both workers ran cases
+    assert len({rows[c.key]["worker"] for c in good}) >= 2          # both workers (or the restarted one) ran cases
     # the worker ran the case it was given: same result as a direct run of that preset
-    ref = run_fmus(good[1].resolve())
-    with __import__("numpy").load(out / rows[good[1].key]["results"] / "timeseries.npz") as data:
+    ref = run_fmus(good[-1].resolve())
+    with __import__("numpy").load(out / rows[good[-1].key]["results"] / "timeseries.npz") as data:
         assert abs(data["contact_force"] - ref.contact_force).max() < 1e-9
-    assert float(rows[good[1].key]["speed_kmh"]) == 350.0
     # a second sweep over the same folder runs only what is not done yet
-    again = run_sweep(cases, out, workers=1)
+    again = run_sweep(cases, out, workers=2)
     assert sorted(again.skipped) == sorted(c.key for c in good)
-    assert sorted(again.ran) == sorted(c.key for c in bad) and sorted(again.failed) == sorted(again.ran)
+    assert again.ran == outcome.failed and not again.failed
+    assert all(r["status"] == "ok" for r in _read(out / "summary.csv"))
 
 
 def test_interrupted_sweep_resumes_from_its_table(tmp_path):
@@ -153,6 +170,7 @@ def test_interrupted_sweep_resumes_from_its_table(tmp_path):
 
 def test_sweep_cli_user_mistakes(tmp_path):
     never = tmp_path / "never"
+    (tmp_path / "latin1.toml").write_bytes("# caténaire\n".encode("latin-1"))
     for args, text in ((["--set", "catenary.nothing=1,2"], "catenary.nothing"),
                        (["--dropper", "rod,cable"], "'cable'"), (["--speed", "fast"], "--speed"),
                        (["--duration", "-1"], "simulation.duration"),
@@ -160,14 +178,30 @@ def test_sweep_cli_user_mistakes(tmp_path):
                        (["--speed", "350", "--duration", "4", "--set", "simulation.start_position=800"],
                         "would leave the"),
                        (["--scheduler", "foo", "--duration", "0.3", "--set", "simulation.start_position=90"],
-                        "--scheduler foo")):
+                        "--scheduler foo"),
+                       (["--duration", "0.3"], "no analysis section left"),
+                       (["--duration", "0.3", "--section", "5000:6000"], "runs over"),
+                       (["--duration", "0.3", "--set", "simulation.start_position=90", "--time-step", "0.03"],
+                        "too coarse"),
+                       (["--preset", ""], "no presets"),
+                       (["--preset", str(tmp_path / "latin1.toml")], "not UTF-8")):
         res = _cli("sweep", *args, "--out", str(never))
         assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
         assert not never.exists()
     afile = tmp_path / "afile"
     afile.write_text("keep me")
-    res = _cli("sweep", "--duration", "0.3", "--set", "simulation.start_position=90", "--out", str(afile))
-    assert res.returncode == 2 and "not a folder" in res.stderr and afile.read_text() == "keep me"
+    tiny = ["--duration", "0.3", "--set", "simulation.start_position=90"]
+    for args, text in ((["--out", str(afile)], "not a folder"), (["--out", str(afile / "sub")], "cannot be made"),
+                       (["--build-dir", str(afile), "--out", str(never)], "--build-dir")):
+        res = _cli("sweep", *tiny, *args)
+        assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
+    assert afile.read_text() == "keep me" and not never.exists()
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "summary.csv").write_text("a,b\n1,2\n")
+    res = _cli("sweep", *tiny, "--out", str(foreign))
+    assert res.returncode == 2 and "not a sweep table" in res.stderr
+    assert (foreign / "summary.csv").read_text() == "a,b\n1,2\n"
 
 
 def test_sweep_on_an_existing_cluster(tmp_path):

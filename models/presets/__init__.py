@@ -139,7 +139,12 @@ def preset_text(name_or_path: str | Path) -> str:
         path = Path(text_source)
         if not path.is_file():
             raise ParameterError("preset", text_source, "no such file")
-        return path.read_text(encoding="utf-8")
+        try:
+            return path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ParameterError("preset", text_source, "not UTF-8 text") from None
+        except OSError as err:
+            raise ParameterError("preset", text_source, f"cannot be read ({err.strerror})") from None
     names = available_presets()
     if text_source not in names:
         raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
@@ -148,8 +153,11 @@ def preset_text(name_or_path: str | Path) -> str:
 
 def load_preset(name_or_path: str | Path) -> Preset:
     """Load a shipped preset by name (``en50318-2002``) or a TOML file by path."""
-    text_source = str(name_or_path)
-    text = preset_text(text_source)
+    return preset_from_text(preset_text(name_or_path), str(name_or_path))
+
+
+def preset_from_text(text: str, text_source: str = "preset") -> Preset:
+    """A preset from its TOML text (``text_source`` names it in errors)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -44,6 +44,8 @@ MIDDLE = 3                   # the validation dropper: the middle one of span 3
 TAIL_SPANS = 2
 #: width of the force-range bins of the load spectra, N
 SPECTRUM_BIN = 10.0
+#: cycles of smaller range are left out of the spectra and the damage (noise), N
+MIN_RANGE = 1.0
 #: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
 PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 1452.0, ("beam", 300.0): 2538.0,
              ("rod", 350.0): 1444.0, ("beam", 350.0): 2545.0, ("rod", 400.0): 1467.0, ("beam", 400.0): 2724.0}
@@ -64,24 +66,37 @@ class StudyConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "speeds", tuple(sorted(set(float(v) for v in self.speeds))))
         object.__setattr__(self, "k_id", tuple(sorted(set(float(k) for k in self.k_id))))
+        for name, values in (("speeds", self.speeds), ("k_id", self.k_id)):
+            if not values:
+                raise ParameterError(name, [], "needs at least one value")
+            labels = [f"{v:g}" for v in values]     # the keys of study.json
+            if len(set(labels)) != len(labels):
+                raise ParameterError(name, list(values), "values must differ in their first six digits")
 
     def check(self) -> None:
         """Raise ParameterError unless every case is valid and runs far enough for span 3's
         droppers to be passed and to respond (half a span beyond the span's end)."""
         from master.sweep import check_case
         for case in dict.fromkeys(self.cases().values()):
-            check_case(case)
-            preset = case.resolve()
+            try:
+                preset = case.resolve()
+            except ParameterError:
+                check_case(case)                   # the same error, naming the case
+                raise
             line, sim = preset.catenary.line, preset.simulation
             need = (SPAN + 0.5) * line.span_length
             end = sim.start_position + sim.speed * preset.duration
-            if line.n_spans < SPAN + 1 or sim.start_position > (SPAN - 1) * line.span_length:
+            if len(line.dropper_positions) < 4:
+                raise ParameterError("catenary.line.dropper_positions", list(line.dropper_positions),
+                                     "the study needs at least four droppers per span (the paper's line has five)")
+            if line.n_spans < SPAN + 1 or sim.start_position >= (SPAN - 1) * line.span_length:
                 raise ParameterError("preset", self.preset, f"the study needs the pantograph to run through span {SPAN} "
                                      "and the one after it, from the start of span 1 or 2")
             if end < need:
                 raise ParameterError("duration", preset.duration,
                                      f"at {sim.speed_kmh:g} km/h the pantograph stops at {end:.0f} m; the study needs "
                                      f"it to reach {need:.0f} m (half a span past span {SPAN})")
+            check_case(case)
 
     @property
     def reference_speed(self) -> float:
@@ -177,7 +192,8 @@ def run_study(cfg: StudyConfig, out: Path, workers: int | None = None, scheduler
         row = outcome.table.rows[case.key]
         runs[key] = Run.load(out / "runs" / row["results"], float(row["cpu_s"]))
     results = analyse(cfg, runs)
-    (out / "study.json").write_text(json.dumps(results, indent=2, default=float) + "\n", encoding="utf-8")
+    (out / "study.json").write_text(json.dumps(_nulls(results), indent=2, default=float, allow_nan=False) + "\n",
+                                    encoding="utf-8")
     figs = draw_figures(cfg, runs, results, out / "figures")
     return write_study_report(cfg, results, figs, out)
 
@@ -192,7 +208,8 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     out: dict[str, Any] = {"config": {"preset": cfg.preset, "speeds_kmh": speeds, "k_id_N_per_m": list(cfg.k_id),
                                       "reference_speed_kmh": v0, "span": SPAN, "wohler_exponent": cfg.exponent,
                                       "duration_s": base[("rod", v0)].folder.summary["timing"]["simulated_s"],
-                                      "span_length_m": base[("rod", v0)].folder.span_length}}
+                                      "span_length_m": base[("rod", v0)].folder.span_length,
+                                      "start_position_m": float(base[("rod", v0)].folder.series["position"][0])}}
     # Figures 4-5: the middle dropper of span 3, three models, reference speed
     out["middle_dropper"] = {m: base[(m, v0)].versus(base[("rod", v0)], MIDDLE) for m in MODELS}
     # Figure 6: contact force of the three models at every speed
@@ -257,8 +274,9 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
         for m in MODELS:
             s = base[(m, v)].folder.series
             per_model[m] = [{"span": int(s["dropper_span"][j]), "index": int(s["dropper_index"][j]),
-                             "x": float(s["dropper_x"][j]), **fatigue.summarize(r, c, cfg.exponent),
-                             "spectrum": fatigue.spectrum(r, c, edges).tolist()} for j, (r, c) in counted[(m, v)]]
+                             "x": float(s["dropper_x"][j]), **fatigue.summarize(r, c, cfg.exponent, MIN_RANGE),
+                             "spectrum": fatigue.spectrum(r[r >= MIN_RANGE], c[r >= MIN_RANGE], edges).tolist()}
+                            for j, (r, c) in counted[(m, v)]]
         out["fatigue"][str(v)] = per_model
     # the same by position in the span, averaged over the section's droppers that were passed at
     # least TAIL_SPANS spans before the run ended
@@ -278,7 +296,7 @@ def analyse(cfg: StudyConfig, runs: dict[tuple[str, float, float | None], Run]) 
     pos = out["fatigue_by_position"][str(v0)]
     lo, hi, L = pos["from_m"], pos["to_m"], run.folder.span_length
     fat = out["fatigue"][str(v0)]["rod"]
-    first = [d["equivalent_range"] for d in fat if lo <= d["x"] < lo + L]
+    first = [d["equivalent_range"] for d in fat if lo <= d["x"] < min(lo + L, hi)]
     rest = [d["equivalent_range"] for d in fat if lo + L <= d["x"] <= hi]
     out["start_transient"] = {"first_span_from_m": lo, "first_span_equivalent_range_N": _mean_or_nan(first),
                               "rest_equivalent_range_N": _mean_or_nan(rest)}
@@ -298,6 +316,17 @@ def _fmt_pct(x: float) -> str:
     return f"{x:+.1f} %" if math.isfinite(x) else "n/a"
 
 
+def _nulls(value: Any) -> Any:
+    """``value`` with NaN and infinities as None (null in strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _nulls(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_nulls(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def _maxabs(values) -> float:
     vals = [abs(v) for v in values if math.isfinite(v)]
     return max(vals) if vals else float("nan")
@@ -313,98 +342,120 @@ NOT_TESTED = "not tested"
 
 def compare_with_paper(cfg: StudyConfig, res: dict[str, Any]) -> list[dict[str, str]]:
     """Each finding of the paper (REFERENCE-DATA.md §4 and the paper's text) beside ours, with a
-    verdict — agrees, DIFFERS, or not tested (this configuration lacks the speeds, stiffnesses or
-    droppers it needs) — and the criterion it was judged by. A figure the paper quotes agrees when
-    ours is within a factor of two of it; a bound ("within X %") when ours keeps to it."""
+    verdict — agrees, DIFFERS, or not tested — and the criterion it was judged by.
+
+    A figure the paper quotes agrees when ours is within a factor of two of it; a bound ("within
+    X %") when ours keeps to it. A finding is not tested when the configuration lacks what it is
+    about (the paper's 250 and 400 km/h for a claim over that range, 350 km/h for its single-speed
+    figures, stiffnesses on both sides of 2100 kN/m) or when a number it needs is undefined."""
     rows: list[dict[str, str]] = []
     speeds = [str(v) for v in cfg.speeds]
     v0 = str(cfg.reference_speed)
+    whole_range = 250.0 in cfg.speeds and 400.0 in cfg.speeds
+    at_350 = 350.0 in cfg.speeds
 
-    def add(topic, paper, ours, agrees, criterion):
-        verdict = NOT_TESTED if agrees is None else ("agrees" if agrees else "DIFFERS")
-        rows.append({"topic": topic, "paper": paper, "ours": ours, "verdict": verdict, "criterion": criterion})
+    def add(topic, paper, ours, agrees, criterion, needs=None, numbers=()):
+        if needs is None and not all(math.isfinite(x) for x in numbers):
+            needs = "a number it needs is undefined"
+        verdict = NOT_TESTED if needs else ("agrees" if agrees else "DIFFERS")
+        rows.append({"topic": topic, "paper": paper, "ours": ours, "verdict": verdict,
+                     "criterion": f"{criterion}; needs {needs}" if needs else criterion})
+
+    range_need = None if whole_range else "250 and 400 km/h"
+    ref_need = None if at_350 else "350 km/h"
 
     worst = _maxabs(res["contact_force"][v][m]["max_abs_diff_pct"] for v in speeds for m in ("beam", "spring"))
     add("contact force, three models (Fig. 6)", "agree within 1.5 % at 250–400 km/h",
-        f"largest difference to rod in mean, σ or max: {worst:.2f} %", worst <= 1.5, "bound: ours ≤ 1.5 %")
+        f"largest difference to rod in mean, σ or max at {_speeds(cfg)}: {worst:.2f} %", worst <= 1.5,
+        "bound: ours ≤ 1.5 %", range_need, [worst])
 
     mid = res["middle_dropper"]
     b = _maxabs([mid["beam"]["mean_vs_rod_pct"], mid["beam"]["max_vs_rod_pct"]])
     add("validation dropper, beam vs rod (span 3, middle; Figs. 4–5)",
-        "beam and rod both within 3.6 % of the measurement (mean and max load)",
-        f"beam vs rod: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['beam']['max_vs_rod_pct'])}"
-        f"{RAW}{_fmt_pct(mid['beam']['raw_max_vs_rod_pct'])}",
-        b <= 3.6, "bound: ours ≤ 3.6 % (we have no measurement: the rod stands in for it)")
+        "beam and rod both within 3.6 % of the measurement (mean and max load), 350 km/h",
+        f"beam vs rod at {float(v0):g} km/h: mean {_fmt_pct(mid['beam']['mean_vs_rod_pct'])}, max "
+        f"{_fmt_pct(mid['beam']['max_vs_rod_pct'])}{RAW}{_fmt_pct(mid['beam']['raw_max_vs_rod_pct'])}",
+        b <= 3.6, "bound: ours ≤ 3.6 % (we have no measurement: the rod stands in for it)", ref_need, [b])
     sp = _maxabs([mid["spring"]["mean_vs_rod_pct"], mid["spring"]["max_vs_rod_pct"]])
     add("validation dropper, spring (span 3, middle; Figs. 4–5)",
-        "spring up to 9.2 % from the measurement (mean and max load)",
-        f"spring vs rod: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max {_fmt_pct(mid['spring']['max_vs_rod_pct'])}"
-        f"{RAW}{_fmt_pct(mid['spring']['raw_max_vs_rod_pct'])}",
-        _near(sp, 9.2), "ours within a factor of two of 9.2 % (the rod standing in for the measurement)")
+        "spring up to 9.2 % from the measurement (mean and max load), 350 km/h",
+        f"spring vs rod at {float(v0):g} km/h: mean {_fmt_pct(mid['spring']['mean_vs_rod_pct'])}, max "
+        f"{_fmt_pct(mid['spring']['max_vs_rod_pct'])}{RAW}{_fmt_pct(mid['spring']['raw_max_vs_rod_pct'])}",
+        _near(sp, 9.2), "ours within a factor of two of 9.2 % (the rod standing in for the measurement)",
+        ref_need, [sp])
 
     bvr = _maxabs(res["speed_droppers"][i][v]["beam"]["max_vs_rod_pct"] for i in ("3", "4") for v in speeds)
     bvr_raw = _maxabs(res["speed_droppers"][i][v]["beam"]["raw_max_vs_rod_pct"] for i in ("3", "4") for v in speeds)
     add("beam vs rod at droppers 3 and 4 (Figs. 9–10)", "within 2.1 % at 250–400 km/h",
-        f"largest difference of the maximum load: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1, "bound: ours ≤ 2.1 %")
+        f"largest difference of the maximum load at {_speeds(cfg)}: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1,
+        "bound: ours ≤ 2.1 %", range_need, [bvr])
 
     svr = [_maxabs(res["speed_droppers"][i][v]["spring"]["max_vs_rod_pct"] for i in ("3", "4")) for v in speeds]
     svr_raw = [_maxabs(res["speed_droppers"][i][v]["spring"]["raw_max_vs_rod_pct"] for i in ("3", "4"))
                for v in speeds]
     ours = (", ".join(f"{float(v):g} km/h: {d:.1f} %" for v, d in zip(speeds, svr))
             + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw))
-    topic, paper = "spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h"
-    if 250.0 in cfg.speeds and 400.0 in cfg.speeds:
-        lo, hi = svr[speeds.index("250.0")], svr[speeds.index("400.0")]
-        add(topic, paper, ours, hi > lo and _near(lo, 3.2) and _near(hi, 9.7),
-            "ours rises from 250 to 400 km/h, within a factor of two of 3.2 % and 9.7 % there")
-    else:
-        add(topic, paper, ours, None, "needs 250 and 400 km/h")
+    lo = svr[speeds.index("250.0")] if whole_range else float("nan")
+    hi = svr[speeds.index("400.0")] if whole_range else float("nan")
+    add("spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h", ours,
+        hi > lo and _near(lo, 3.2) and _near(hi, 9.7),
+        "ours rises from 250 to 400 km/h, within a factor of two of 3.2 % and 9.7 % there", range_need, [lo, hi])
 
     kid = res["k_id"]
-    ks = [k for k in cfg.k_id if abs(k - 2.1e6) <= 1.0e6]
+    below = [k for k in cfg.k_id if 1.1e6 <= k < 2.1e6]
+    above = [k for k in cfg.k_id if 2.1e6 < k <= 3.1e6]
+    kid_need = ref_need or (None if 2.1e6 in cfg.k_id and below and above
+                            else "k_id = 2100 kN/m and values on both sides within 1000 kN/m")
     if 2.1e6 in cfg.k_id:
         d3, raw3 = kid["3"]["2.1e+06"]["max_vs_rod_pct"], kid["3"]["2.1e+06"]["raw_max_vs_rod_pct"]
-        near = _maxabs(kid["3"][f"{k:g}"]["max_vs_rod_pct"] for k in ks)
-        add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
-            f"{d3:+.1f} % at 2100 kN/m; largest within ±1000 kN/m {near:.1f} %{RAW}{raw3:+.1f} % at 2100 kN/m",
-            _near(d3, 4.78) and near < 10.0, "ours within a factor of two of 4.78 %, and below 10 % within ±1000 kN/m")
+        near = _maxabs(kid["3"][f"{k:g}"]["max_vs_rod_pct"] for k in [*below, 2.1e6, *above])
+        ours = f"{d3:+.1f} % at 2100 kN/m; largest within ±1000 kN/m {near:.1f} %{RAW}{raw3:+.1f} % at 2100 kN/m"
     else:
-        add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m",
-            "k_id = 2100 kN/m not run", None, "needs k_id = 2100 kN/m")
+        d3 = near = float("nan")
+        ours = "k_id = 2100 kN/m not run"
+    add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m", ours,
+        _near(d3, 4.78) and near < 10.0, "ours within a factor of two of 4.78 %, and below 10 % within ±1000 kN/m",
+        kid_need, [d3, near])
     if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
         a, b = kid["2"]["1.5e+06"]["max_vs_rod_pct"], kid["2"]["3e+06"]["max_vs_rod_pct"]
-        add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
-            f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{kid['2']['1.5e+06']['raw_max_vs_rod_pct']:+.1f} %, "
-            f"{kid['2']['3e+06']['raw_max_vs_rod_pct']:+.1f} %", _near(a, 45.0) and _near(b, 7.2),
-            "ours within a factor of two of 45 % and of 7.2 %")
+        ours = (f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{kid['2']['1.5e+06']['raw_max_vs_rod_pct']:+.1f} %, "
+                f"{kid['2']['3e+06']['raw_max_vs_rod_pct']:+.1f} %")
+        need = ref_need
     else:
-        add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m",
-            "k_id = 1500 and 3000 kN/m not both run", None, "needs k_id = 1500 and 3000 kN/m")
+        a = b = float("nan")
+        ours, need = "k_id = 1500 and 3000 kN/m not both run", ref_need or "k_id = 1500 and 3000 kN/m"
+    add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m", ours,
+        _near(a, 45.0) and _near(b, 7.2), "ours within a factor of two of 45 % and of 7.2 %", need, [a, b])
 
     sd = res["span_droppers"]
-    ours = ("spring vs rod, max load: " + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd)
+    ours = (f"spring vs rod, max load at {float(v0):g} km/h: "
+            + ", ".join(f"d{i} {sd[i]['spring']['max_vs_rod_pct']:+.1f} %" for i in sd)
             + RAW + ", ".join(f"d{i} {sd[i]['spring']['raw_max_vs_rod_pct']:+.1f} %" for i in sd))
-    if len(sd) >= 3:
-        ends = min(abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd))))
-        middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
-        add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
-            ours, ends >= 10.0 and ends >= 2.0 * middle,
-            "ours: both end droppers at least 10 % off and twice as far off as the middle one")
-    else:
-        add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
-            ours, None, "needs three droppers per span or more")
+    ends = min(abs(sd[i]["spring"]["max_vs_rod_pct"]) for i in ("1", str(len(sd))))
+    middle = abs(sd[str(MIDDLE)]["spring"]["max_vs_rod_pct"])
+    add("five droppers of span 3 (Fig. 7)", "spring close to rod and beam at dropper 3, far off at droppers 1 and 5",
+        ours, ends >= 10.0 and ends >= 2.0 * middle,
+        "ours: both end droppers at least 10 % off and twice as far off as the middle one", ref_need, [ends, middle])
 
     cpu = res["cpu_time_s"]
-    ratio = [cpu["beam"][v] / cpu["rod"][v] for v in speeds]
-    paper_ratio = [PAPER_CPU[("beam", float(v))] / PAPER_CPU[("rod", float(v))] for v in speeds
-                   if ("rod", float(v)) in PAPER_CPU]
+    ratio = {v: cpu["beam"][v] / cpu["rod"][v] for v in speeds}
+    paper = {v: PAPER_CPU[("beam", float(v))] / PAPER_CPU[("rod", float(v))] for v in speeds
+             if ("rod", float(v)) in PAPER_CPU}
     dur = res["config"]["duration_s"]
-    add("CPU time (Table 1)", f"rod 1444 s for 8 s at 350 km/h; beam/rod {min(paper_ratio):.2f}–{max(paper_ratio):.2f}"
-        if paper_ratio else "rod 1444 s for 8 s at 350 km/h",
-        f"rod {cpu['rod'][v0]:.1f} s for {dur:g} s at {float(v0):g} km/h; beam/rod {min(ratio):.2f}–{max(ratio):.2f}",
-        all(r > 1.0 for r in ratio), "ours: beam costs more than rod at every speed (the paper's ratio is not "
-        "expected of a different solver)")
+    ok = bool(paper) and all(_near(ratio[v] - 1.0, paper[v] - 1.0) for v in paper)
+    add("CPU time (Table 1)",
+        f"rod 1444 s for 8 s at 350 km/h; beam costs {min(paper.values()):.2f}–{max(paper.values()):.2f} times rod"
+        if paper else "rod 1444 s for 8 s at 350 km/h; beam 1.75–1.86 times rod",
+        f"rod {cpu['rod'][v0]:.1f} s for {dur:g} s at {float(v0):g} km/h; beam {min(ratio.values()):.2f}–"
+        f"{max(ratio.values()):.2f} times rod", ok,
+        "ours: beam's extra cost over rod within a factor of two of the paper's at each speed (a different "
+        "solver: the absolute times are not compared)", None if paper else "one of 250–400 km/h",
+        list(ratio.values()))
     return rows
+
+
+def _speeds(cfg: StudyConfig) -> str:
+    return ", ".join(f"{v:g}" for v in cfg.speeds) + " km/h"
 
 
 # --- figures ----------------------------------------------------------------------------------------
@@ -537,7 +588,7 @@ def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict
         run = base[(m, v0)]
         for i, ls in ((1, ":"), (MIDDLE, "-")):
             r, c = fatigue.cycles(run.dropper(i))
-            keep = r >= 1.0
+            keep = r >= MIN_RANGE
             rr, cc = fatigue.exceedance(r[keep], c[keep])
             if rr.size:
                 axes[0].step(cc, rr, where="post", ls=ls, color=COLORS[m], label=f"{m}, dropper {i}")
@@ -597,9 +648,9 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              (f"<p>{len(untested)} not tested in this configuration: "
               + "; ".join(html.escape(r["topic"]) for r in untested) + ".</p>") if untested else "",
              f"<p>Like the paper's, these comparisons are made at span {SPAN}, "
-             f"{(SPAN - 1) * res['config']['span_length_m']:.0f}–{SPAN * res['config']['span_length_m']:.0f} m from the "
-             "line's start, where the pantograph starts; see the fatigue section for how far the start's transient "
-             "reaches.</p>",
+             f"{(SPAN - 1) * res['config']['span_length_m']:.0f}–{SPAN * res['config']['span_length_m']:.0f} m along the "
+             f"line; the pantograph starts at {res['config']['start_position_m']:g} m (the fatigue section measures "
+             "what the start of the run adds).</p>",
              "<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
              f"{cmp_rows}</table>", _why_paragraph(res),
              "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
@@ -648,7 +699,7 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>",
              img("fatigue", "fatigue"), _fatigue_table(res, speeds, _table),
              _transient_paragraph(res),
-             _fatigue_by_position_table(res, speeds, _table),
+             _fatigue_by_position_table(res, speeds, _table) if _has_position_data(res) else "",
              f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at {v0:g} km/h; "
              "the spectrum of every dropper in the analysis section, each model and speed, is in study.json "
              "(<code>fatigue</code>, bins <code>fatigue_spectrum_edges_N</code>):</p>",
@@ -712,6 +763,11 @@ def _kid_paragraph(res: dict[str, Any]) -> str:
     ks = [float(k) for k in next(iter(res["k_id"].values()))]
     return (f"<p>k_id from {min(ks) / 1e3:g} to {max(ks) / 1e3:g} kN/m: {'; '.join(parts)}. For scale, the rods of span "
             f"{SPAN} have an axial stiffness EA/L of {min(rods) / 1e3:.0f}–{max(rods) / 1e3:.0f} kN/m.</p>")
+
+
+def _has_position_data(res: dict[str, Any]) -> bool:
+    return any(math.isfinite(x) for per in res["fatigue_by_position"].values() for m in MODELS
+               for x in per[m].values())
 
 
 def _fatigue_by_position_table(res: dict[str, Any], speeds: list[str], table) -> str:

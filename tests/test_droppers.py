@@ -48,3 +48,23 @@ def test_bilinear_supports_match_reference():
     assert (fast.support_force < 0).any(), "no support was unloaded"
     assert _relative(fast.support_force, ref.support_force) < 1e-8
     assert _relative(fast.contact_force, ref.contact_force) < 1e-8
+
+
+def test_unit_diagonal_solve_matches_lapack():
+    """The stepper's one-vector solve (unit-diagonal form of the banded factor) against LAPACK's
+    dpbtrs and the assembled matrix, for a rod and a beam model."""
+    from scipy.linalg import lapack
+    from models.monolithic import MonolithicSolver
+    from models.presets import load_preset
+    rng = np.random.default_rng(3)
+    for model in ("rod", "beam"):
+        step = MonolithicSolver(load_preset("en50318-2002").replace(**{"simulation.dropper_model": model})).cat_step
+        b = rng.standard_normal(step.model.n_dof)
+        keep = b.copy()
+        x = step._solve(b)
+        ref = lapack.dpbtrs(step._chol, b[:, None])[0][:, 0]
+        assert np.array_equal(b, keep)                                 # the right-hand side is left alone
+        assert np.abs(x - ref).max() <= 1e-12 * np.abs(ref).max()
+        c = step.coef
+        k_eff = c.m_eff * step.model.M + c.c_eff * step.model.C + c.k_eff * step.model.K
+        assert np.abs(k_eff @ x - b).max() <= 1e-9 * np.abs(b).max()

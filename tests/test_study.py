@@ -150,8 +150,22 @@ def test_verdicts_follow_the_numbers():
     # a configuration without the speeds or stiffnesses a finding needs: not tested, never agrees
     short = StudyConfig(speeds=(350.0,), k_id=(2.5e6,))
     rows = {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(short, _fake_results((350.0,), (2.5e6,), 9.7))}
-    for topic in ("spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3", "spring stiffness, dropper 2"):
+    for topic in ("spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3", "spring stiffness, dropper 2",
+                  "contact force, three models", "beam vs rod at droppers 3 and 4"):
         assert rows[topic] == "not tested", topic
+    # without 350 km/h, the paper's single-speed findings are not judged at another speed
+    ends = StudyConfig(speeds=(250.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
+    rows = {r["topic"].split(" (")[0]: r["verdict"]
+            for r in compare_with_paper(ends, _fake_results(ends.speeds, ends.k_id, 9.7))}
+    for topic in ("validation dropper, beam vs rod", "validation dropper, spring", "five droppers of span 3",
+                  "spring stiffness, dropper 3"):
+        assert rows[topic] == "not tested", topic
+    assert rows["spring vs rod at droppers 3 and 4"] in ("agrees", "DIFFERS")
+    # an undefined number is not a disagreement
+    res = _fake_results(cfg.speeds, cfg.k_id, 9.7)
+    res["middle_dropper"]["spring"] = {k: float("nan") for k in res["middle_dropper"]["spring"]}
+    assert {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(cfg, res)}[
+        "validation dropper, spring"] == "not tested"
 
 
 def test_study_user_mistakes():

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from master.analysis import analyze, lowpass
+from master.files import UMASK
 from models.monolithic import RunResult
 
 SUMMARY_VERSION = 2
@@ -59,9 +60,7 @@ def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = 
     summary = summarize(result, inputs, section)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(tmp, 0o777 & ~mask)               # as a folder made by mkdir (mkdtemp makes it private)
+    os.chmod(tmp, 0o777 & ~UMASK)              # as a folder made by mkdir (mkdtemp makes it private)
     try:
         preset_text = result.preset.replace(**{"simulation.dropper_model": result.dropper_model}).to_toml()
         (tmp / "inputs.toml").write_text(preset_text, encoding="utf-8")

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from master.files import UMASK
 from models.params import ParameterError
 
 TABLE = "summary.csv"
@@ -324,20 +325,13 @@ class SweepTable:
                 w.writeheader()
                 for k in keys:
                     w.writerow({c: _cell(v) for c, v in self.rows[k].items()})
-            os.chmod(tmp, 0o666 & ~_UMASK)
+            os.chmod(tmp, 0o666 & ~UMASK)
             os.replace(tmp, self.path)
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
 
 
-def _read_umask() -> int:
-    mask = os.umask(0)          # read once, at import: os.umask can only be read by setting it
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _read_umask()
 
 
 def _cell(value: Any) -> Any:

@@ -101,14 +101,14 @@ def test_two_worker_sweep_keeps_a_crashed_case_apart_and_resumes(tmp_path):
             cases, out, scheduler=cluster.scheduler_address, progress=lambda d, n, row: seen.append((d, n)))))
         sweep.start()
         killed = None
+        pids = client.run(os.getpid)           # beforehand: the kill follows the look at once
         deadline = time.monotonic() + 300
         while killed is None and time.monotonic() < deadline and sweep.is_alive():
             running = {w: keys for w, keys in client.processing().items() if any("pantocat-" in k for k in keys)}
             if running:
                 address = sorted(running)[0]
-                pids = client.run(os.getpid)
-                killed = next(k for k in running[address] if "pantocat-" in k)
                 os.kill(pids[address], signal.SIGKILL)
+                killed = next(k for k in running[address] if "pantocat-" in k)
             time.sleep(0.02)
         sweep.join(timeout=300)
     outcome = result["outcome"]

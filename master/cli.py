@@ -6,7 +6,6 @@ Heavy modules are imported inside the commands, so ``--help`` is instant.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import time
@@ -90,17 +89,14 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
     """The swept parameters (dotted name -> values) from --dropper, --speed and --set."""
     values: dict[str, list[object]] = {}
     if args.dropper:
+        from models.catenary.params import DROPPER_MODELS
         models = _list_option("dropper", args.dropper)
         for m in models:
-            if m not in ("rod", "beam", "spring"):
-                raise UsageError(f"--dropper {m!r}: choose from rod, beam, spring")
+            if m not in DROPPER_MODELS:
+                raise UsageError(f"--dropper {m!r}: choose from {', '.join(DROPPER_MODELS)}")
         values["simulation.dropper_model"] = models
     if args.speed:
-        speeds = _list_option("speed", args.speed)
-        for v in speeds:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise UsageError(f"--speed {v!r}: expected a number in km/h")
-        values["simulation.speed_kmh"] = [float(v) for v in speeds]
+        values["simulation.speed_kmh"] = _numbers("speed", args.speed)
     for item in args.set:
         name, sep, text = item.partition("=")
         name = name.strip()
@@ -207,6 +203,11 @@ def _resolve_preset(args: argparse.Namespace):
     return preset.replace(**changes)
 
 
+def _bar(fraction: float, width: int = 30) -> str:
+    done = int(width * fraction)
+    return f"[{'#' * done}{'.' * (width - done)}]"
+
+
 def _progress(quiet: bool):
     if quiet or not sys.stderr.isatty():
         return None
@@ -216,9 +217,7 @@ def _progress(quiet: bool):
         elapsed = time.perf_counter() - start
         if elapsed < 2.0 and step < total:
             return
-        width = 30
-        done = int(width * step / total)
-        sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * step / total:5.1f} %  {elapsed:6.1f} s")
+        sys.stderr.write(f"\r{_bar(step / total)} {100 * step / total:5.1f} %  {elapsed:6.1f} s")
         if step >= total:
             sys.stderr.write("\n")
         sys.stderr.flush()
@@ -320,15 +319,13 @@ def _sweep_progress(quiet: bool):
             if done and not quiet:
                 print(f"resuming: {done} of {total} cases already done", file=sys.stderr)
             if tty and not quiet and done < total:
-                sys.stderr.write(f"\r[{'.' * 30}] {done}/{total} cases")
+                sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases")
                 sys.stderr.flush()
             return
         if quiet:
             return
         if tty:
-            width = 30
-            n = int(width * done / total)
-            sys.stderr.write(f"\r[{'#' * n}{'.' * (width - n)}] {done}/{total} cases  {elapsed:6.1f} s")
+            sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases  {elapsed:6.1f} s")
             if row["status"] != "ok":
                 sys.stderr.write(f"\n  {row['case']}: FAILED: {row['error']}\n")
             if done >= total:
@@ -340,17 +337,19 @@ def _sweep_progress(quiet: bool):
     return show
 
 
-def _check_build_dir(path: Path | None) -> None:
-    if path is not None and path.exists() and not path.is_dir():
-        raise UsageError(f"--build-dir {path}: exists and is not a folder")
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    from master.sweep import TABLE, cross_product, run_sweep
+def _check_cluster_options(args: argparse.Namespace) -> None:
+    """The options of :func:`_add_cluster_options`."""
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
+    if args.build_dir is not None and args.build_dir.exists() and not args.build_dir.is_dir():
+        raise UsageError(f"--build-dir {args.build_dir}: exists and is not a folder")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from master.sweep import TABLE, cross_product, run_sweep
+    _check_cluster_options(args)
     values = _sweep_values(args)
     common: dict[str, object] = {}
     for name, value in (("simulation.duration", args.duration), ("simulation.time_step", args.time_step)):
@@ -361,7 +360,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     presets = [p for tok in (args.preset or ["seed-350"]) for p in _split_list(tok)]
     if not presets:
         raise UsageError("--preset: no presets given")
-    _check_build_dir(args.build_dir)
     cases = cross_product(presets, values, common, args.section)
     outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir,
                         _sweep_progress(args.quiet))
@@ -373,38 +371,34 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if not outcome.failed else 1
 
 
-def _numbers(name: str, tokens: list[str] | None, positive: bool = True) -> list[float] | None:
+def _numbers(name: str, tokens: list[str] | None) -> list[float] | None:
+    """The positive numbers of a list option (None when it was not given)."""
     if tokens is None:
         return None
     values = _list_option(name, tokens)
     for v in values:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (positive and not v > 0):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise UsageError(f"--{name} {v!r}: expected numbers > 0")
     return [float(v) for v in values]
 
 
 def cmd_study(args: argparse.Namespace) -> int:
     from master import study
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers {args.workers}: must be >= 1")
-    if args.workers is not None and args.scheduler:
-        raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
+    _check_cluster_options(args)
     if not args.wohler_exponent > 0:
         raise UsageError(f"--wohler-exponent {args.wohler_exponent}: must be > 0")
     from models.presets import load_preset
     load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
-    _check_build_dir(args.build_dir)
     cfg = study.StudyConfig(preset=args.preset,
                             speeds=tuple(_numbers("speeds", args.speeds) or study.SPEEDS),
                             k_id=tuple(_numbers("kid", args.kid) or study.K_ID),
                             duration=args.duration, exponent=args.wohler_exponent)
     try:
-        report = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
-                                 _sweep_progress(args.quiet))
+        report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
+                                       _sweep_progress(args.quiet))
     except study.StudyError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    comp = json.loads((args.out / "study.json").read_text(encoding="utf-8"))["comparison"]
     if not args.quiet:
         for row in comp:
             print(f"{row['verdict']:8s} {row['topic']}: paper {row['paper']}; ours {row['ours']}")

@@ -52,8 +52,3 @@ def summarize(ranges: np.ndarray, counts: np.ndarray, exponent: float = DEFAULT_
     return {"cycles": float(c.sum()), "max_range": float(r.max()) if r.size else 0.0,
             "damage": d, "equivalent_range": d ** (1.0 / exponent) if d > 0 else 0.0}
 
-
-def dropper_fatigue(forces: np.ndarray, exponent: float = DEFAULT_EXPONENT,
-                    min_range: float = 1.0) -> list[dict[str, Any]]:
-    """:func:`summarize` for every column of ``forces`` (time × droppers)."""
-    return [summarize(*cycles(forces[:, j]), exponent, min_range) for j in range(forces.shape[1])]

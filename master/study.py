@@ -29,7 +29,7 @@ import numpy as np
 
 from master import fatigue
 from master.analysis import ResultsFolder, lowpass
-from master.sweep import Case, run_sweep
+from master.sweep import Case, check_out_folder, run_sweep
 from models.params import ParameterError
 
 MODELS = ("rod", "beam", "spring")
@@ -172,12 +172,12 @@ class Run:
 
 
 def run_study(cfg: StudyConfig, out: Path, workers: int | None = None, scheduler: str | None = None,
-              build_dir: Path | None = None, progress: Callable | None = None) -> Path:
-    """Run (or resume) the study's cases and write its report; returns the report's path.
+              build_dir: Path | None = None, progress: Callable | None = None) -> tuple[Path, list[dict[str, str]]]:
+    """Run (or resume) the study's cases and write its report; returns the report's path and the
+    comparison with the paper (the rows of :func:`compare_with_paper`).
     Raises ParameterError, before anything runs, for a configuration that cannot make the study."""
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError("out", str(out), "exists and is not a folder")
+    check_out_folder(out)
     cfg.check()
     cases = cfg.cases()
     unique = list(dict.fromkeys(cases.values()))
@@ -195,7 +195,7 @@ def run_study(cfg: StudyConfig, out: Path, workers: int | None = None, scheduler
     (out / "study.json").write_text(json.dumps(_nulls(results), indent=2, default=float, allow_nan=False) + "\n",
                                     encoding="utf-8")
     figs = draw_figures(cfg, runs, results, out / "figures")
-    return write_study_report(cfg, results, figs, out)
+    return write_study_report(cfg, results, figs, out), results["comparison"]
 
 
 # --- analysis ---------------------------------------------------------------------------------------
@@ -522,18 +522,23 @@ def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict
     fig.suptitle(f"Fig. 5: middle dropper of span {SPAN}, {v0:g} km/h")
     save(fig, "fig5_dropper_statistics")
 
+    def speed_grid():
+        """One panel per speed, two per row; returns the figure and (panel, speed) pairs."""
+        n = len(speeds)
+        fig, axes = plt.subplots(math.ceil(n / 2), min(n, 2), figsize=(11, 3.2 * math.ceil(n / 2)), squeeze=False)
+        for ax in list(axes.flat)[n:]:
+            ax.set_visible(False)
+        return fig, list(zip(axes.flat, speeds))
+
     # Figure 6
-    n = len(speeds)
-    fig, axes = plt.subplots(math.ceil(n / 2), min(n, 2), figsize=(11, 3.2 * math.ceil(n / 2)), squeeze=False)
-    for ax, v in zip(axes.flat, speeds):
+    fig, panels = speed_grid()
+    for ax, v in panels:
         for m in MODELS:
             s = base[(m, v)].folder.series
             ax.plot(s["position"], lowpass(s["contact_force"], float(s["time"][1] - s["time"][0])),
                     lw=0.9, color=COLORS[m], label=m)
         ax.set(title=f"{v:g} km/h", xlabel="position (m)", ylabel="contact force 0–20 Hz (N)")
         ax.legend(fontsize=7)
-    for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
     fig.suptitle("Fig. 6: contact force of the three dropper models")
     save(fig, "fig6_contact_force")
 
@@ -563,11 +568,9 @@ def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict
 
     # Figures 9 and 10
     for fig_no, i in ((9, 3), (10, 4)):
-        fig, axes = plt.subplots(math.ceil(n / 2), min(n, 2), figsize=(11, 3.2 * math.ceil(n / 2)), squeeze=False)
-        for ax, v in zip(axes.flat, speeds):
+        fig, panels = speed_grid()
+        for ax, v in panels:
             dropper_axes(ax, [(m, base[(m, v)], COLORS[m]) for m in MODELS], i, f"{v:g} km/h")
-        for ax in list(axes.flat)[n:]:
-            ax.set_visible(False)
         fig.suptitle(f"Fig. {fig_no}: dropper {i} of span {SPAN} at each speed")
         save(fig, f"fig{fig_no}_dropper{i}_speeds")
 
@@ -644,7 +647,7 @@ def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Pa
              "<h2>Our findings beside the paper's</h2>",
              (f"<p class='fail'>{len(differs)} of {len(comp)} findings differ from the paper's: "
               + "; ".join(html.escape(r["topic"]) for r in differs) + ".</p>") if differs
-             else f"<p class='pass'>No finding differs from the paper's.</p>",
+             else "<p class='pass'>No finding differs from the paper's.</p>",
              (f"<p>{len(untested)} not tested in this configuration: "
               + "; ".join(html.escape(r["topic"]) for r in untested) + ".</p>") if untested else "",
              f"<p>Like the paper's, these comparisons are made at span {SPAN}, "

@@ -200,7 +200,6 @@ def _worker_unzip_dirs(build_dir: str) -> dict[str, str]:
         import atexit
         import shutil
         from fmpy import extract
-        from master.fmu import FMU_SOURCES
         dirs = {}
         for name in ("PantocatCatenary", "PantocatPantograph"):
             path = Path(build_dir) / f"{name}.fmu"
@@ -208,7 +207,6 @@ def _worker_unzip_dirs(build_dir: str) -> dict[str, str]:
                 raise FileNotFoundError(f"{path} is missing on this worker (build the FMUs where the workers see them)")
             dirs[name] = extract(str(path))
             atexit.register(shutil.rmtree, dirs[name], True)
-        assert set(dirs) <= set(FMU_SOURCES)
         _WORKER_FMUS[build_dir] = dirs
     return dirs
 
@@ -332,8 +330,6 @@ class SweepTable:
             raise
 
 
-
-
 def _cell(value: Any) -> Any:
     return repr(value) if isinstance(value, float) else value
 
@@ -361,13 +357,12 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     if len(set(keys)) != len(keys):            # a hash collision: never let two cases share a folder
         raise RuntimeError("two different cases have the same key")
     out = Path(out).resolve()
-    if out.exists() and not out.is_dir():
-        raise ParameterError("out", str(out), "exists and is not a folder")
-    _check_can_make(out)
+    check_out_folder(out)
     build = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     table = SweepTable.load(out / TABLE)
-    todo = [c for c in cases if not table.done(c.key)]
-    skipped = [c.key for c in cases if table.done(c.key)]
+    finished = {c.key for c in cases if table.done(c.key)}
+    todo = [c for c in cases if c.key not in finished]
+    skipped = [c.key for c in cases if c.key in finished]
     start = time.perf_counter()
     if progress:
         progress(len(skipped), len(cases), None)
@@ -427,9 +422,11 @@ def dask_setup(worker) -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _check_can_make(folder: Path) -> None:
+def check_out_folder(folder: Path) -> None:
     """Raise ParameterError unless ``folder`` is, or can be made as, a writable folder (nothing is
     made here)."""
+    if folder.exists() and not folder.is_dir():
+        raise ParameterError("out", str(folder), "exists and is not a folder")
     parent = folder
     while not parent.exists():
         parent = parent.parent

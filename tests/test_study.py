@@ -24,7 +24,7 @@ def test_rainflow_counts_known_histories():
     assert abs(c[big].sum() - 20.0) <= 0.5                             # one large cycle per period
     assert 9.5 < r.max() < 11.5
     # constant amplitude: D = n ΔF^m, so ΔF_eq = ΔF n^(1/m)
-    d = fatigue.dropper_fatigue(np.array([[0.0], [4.0], [0.0], [4.0], [0.0]]), exponent=4.0)[0]
+    d = fatigue.summarize(*fatigue.cycles(np.array([0.0, 4.0, 0.0, 4.0, 0.0])), exponent=4.0)
     assert np.isclose(d["damage"], 2 * 4.0 ** 4) and np.isclose(d["equivalent_range"], 4.0 * 2 ** 0.25)
     ranges, count = fatigue.exceedance(np.array([1.0, 3.0, 2.0]), np.array([1.0, 0.5, 1.0]))
     assert list(ranges) == [3.0, 2.0, 1.0] and list(count) == [0.5, 1.5, 2.5]

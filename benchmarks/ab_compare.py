@@ -20,7 +20,7 @@ PROBE = """
 import sys, time
 sys.path.insert(0, sys.argv[1])
 from models.presets import load_preset
-from models.monolithic import MonolithicSolver
+from models.coupling.monolithic import MonolithicSolver
 solver = MonolithicSolver(load_preset(sys.argv[2]).replace(**{"simulation.dropper_model": sys.argv[3]}))
 t = time.perf_counter()
 solver.run()

@@ -23,13 +23,13 @@ from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from models.monolithic import MonolithicSolver  # noqa: E402
+from models.coupling.monolithic import MonolithicSolver  # noqa: E402
 from models.presets import load_preset  # noqa: E402
 
 
 def bdf_run(preset, dropper: str, window: float, rtol: float = 1e-3, atol: float = 1e-6):
     """Integrate ``window`` s with BDF; returns (times, contact forces, wall time, solver stats)."""
-    solver = MonolithicSolver(preset, dropper, lumped_mass=True)
+    solver = MonolithicSolver(preset.with_dropper_model(dropper), lumped_mass=True)
     solver.start()                                      # the same static start as ours
     cat, pan = solver.catenary, solver.pantograph
     bl = cat.bilinear
@@ -83,7 +83,7 @@ def ours(preset, dropper: str, window: float):
     """Our solver on the same model and window; the time counts the static start and the steps,
     as the BDF time counts the integration (neither counts building the model)."""
     p = preset.replace(**{"simulation.duration": window})
-    result = MonolithicSolver(p, dropper, lumped_mass=True).run()
+    result = MonolithicSolver(p.with_dropper_model(dropper), lumped_mass=True).run()
     return result.time, result.contact_force, result.wall_time
 
 

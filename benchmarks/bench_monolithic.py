@@ -17,7 +17,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from models.monolithic import MonolithicSolver  # noqa: E402
+from models.coupling.monolithic import MonolithicSolver  # noqa: E402
 from models.presets import load_preset  # noqa: E402
 
 
@@ -39,7 +39,7 @@ def main() -> None:
         walls = []
         for _ in range(args.repeat):
             t0 = time.perf_counter()
-            solver = MonolithicSolver(preset, dropper)
+            solver = MonolithicSolver(preset.with_dropper_model(dropper))
             result = solver.run()
             walls.append(time.perf_counter() - t0)
         med = statistics.median(walls)

@@ -20,13 +20,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from master.analysis import contact_statistics, default_section, lowpass  # noqa: E402
-from models.monolithic import MonolithicSolver  # noqa: E402
+from models.coupling.monolithic import MonolithicSolver  # noqa: E402
 from models.presets import load_preset  # noqa: E402
 
 
 def row(preset, dropper: str) -> str:
     t0 = time.perf_counter()
-    solver = MonolithicSolver(preset, dropper)
+    solver = MonolithicSolver(preset.with_dropper_model(dropper))
     r = solver.run()
     wall = time.perf_counter() - t0
     line = preset.catenary.line

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from master.analysis import contact_statistics, default_section  # noqa: E402
 from master.run import run_fmus  # noqa: E402
-from models.monolithic import MonolithicSolver  # noqa: E402
+from models.coupling.monolithic import MonolithicSolver  # noqa: E402
 from models.presets import load_preset  # noqa: E402
 
 

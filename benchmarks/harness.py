@@ -38,8 +38,8 @@ if duration:
 preset = preset.replace(**changes)
 t0 = time.perf_counter()
 if mode == "monolithic":
-    from models.monolithic import MonolithicSolver
-    result = MonolithicSolver(preset, dropper).run()
+    from models.coupling.monolithic import MonolithicSolver
+    result = MonolithicSolver(preset.with_dropper_model(dropper)).run()
 else:
     from master.run import run_fmus
     result = run_fmus(preset.replace(**{{"simulation.dropper_model": dropper}}))

@@ -11,15 +11,9 @@ import sys
 import time
 from pathlib import Path
 
+from master.errors import USER_MISTAKES, FmuError, UsageError
+
 EXIT_USAGE = 2
-
-from master.fmu import FmuError  # noqa: E402  (light: imports fmpy only when an FMU is opened)
-from master.sweep import ClusterError  # noqa: E402  (light: imports Dask only when a sweep runs)
-from models.params import ParameterError  # noqa: E402
-
-
-class UsageError(Exception):
-    """A mistake of the user's: reported in one line, exit status 2."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,7 +83,7 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
     """The swept parameters (dotted name -> values) from --dropper, --speed and --set."""
     values: dict[str, list[object]] = {}
     if args.dropper:
-        from models.catenary.params import DROPPER_MODELS
+        from models.catenary.droppers import DROPPER_MODELS
         models = _list_option("dropper", args.dropper)
         for m in models:
             if m not in DROPPER_MODELS:
@@ -110,7 +104,8 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
 
 def _add_case_options(parser: argparse.ArgumentParser) -> None:
     """The options that pick and change the simulated case (shared by run and export-ssp)."""
-    parser.add_argument("--dropper", choices=("rod", "beam", "spring"), help="dropper model (default: the preset's)")
+    from models.catenary.droppers import DROPPER_MODELS
+    parser.add_argument("--dropper", choices=tuple(DROPPER_MODELS), help="dropper model (default: the preset's)")
     parser.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
     parser.add_argument("--speed", type=float, help="train speed, km/h")
     parser.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
@@ -129,7 +124,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "instead of the FMU co-simulation")
     run.add_argument("--exchange-period", type=float,
                      help="co-simulation exchange period, s (default: the time step)")
-    run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+    from master.cosim import COUPLINGS
+    run.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel",
                      help="co-simulation ordering (default: gauss-seidel)")
     run.add_argument("--iterations", type=int, default=0,
                      help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
@@ -224,20 +220,30 @@ def _progress(quiet: bool):
     return show
 
 
+def _solver_options(args: argparse.Namespace):
+    """The solver of ``run`` and ``validate`` from their options."""
+    from master.cosim import CouplingOptions
+    from master.fmu import DEFAULT_BUILD_DIR
+    from master.run import SolverOptions
+    coupling = CouplingOptions(exchange_period=getattr(args, "exchange_period", None),
+                               coupling=getattr(args, "coupling", "gauss-seidel"),
+                               iterations=getattr(args, "iterations", 0))
+    if args.monolithic and coupling != CouplingOptions():
+        raise UsageError("--exchange-period, --coupling and --iterations apply to the co-simulation, not --monolithic")
+    return SolverOptions(monolithic=args.monolithic, coupling=coupling, build_dir=args.build_dir or DEFAULT_BUILD_DIR)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     preset = _resolve_preset(args)
     sim = preset.simulation
-    from master.results import write_results
+    from master.run import run_case
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
-    if args.monolithic and (args.exchange_period is not None or args.coupling != "gauss-seidel" or args.iterations):
-        raise UsageError("--exchange-period, --coupling and --iterations apply to the co-simulation, not --monolithic")
-    progress = _progress(args.quiet)
-    result, solver = _simulate(preset, args, progress)
+    options = _solver_options(args)
+    if not options.monolithic:
+        options.coupling.for_time_step(sim.time_step)       # a bad exchange period before any build or run
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
-    inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
-              "duration_s": preset.duration, "time_step_s": sim.time_step, **solver}
-    summary = write_results(result, out, inputs, args.section)
+    _, summary = run_case(preset, options=options, out=out, section=args.section, progress=_progress(args.quiet))
     if args.report:
         from master.report import write_report
         write_report(out)
@@ -246,35 +252,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate(preset, args: argparse.Namespace, progress=None):
-    """Run ``preset`` with the solver the options choose; returns (RunResult, solver description)."""
-    if args.monolithic:
-        from models.monolithic import MonolithicSolver
-        return MonolithicSolver(preset).run(progress=progress), {"solver": "monolithic"}
-    from master.fmu import DEFAULT_BUILD_DIR
-    from master.run import check_exchange_period, run_fmus
-    h = check_exchange_period(preset, getattr(args, "exchange_period", None))
-    coupling = getattr(args, "coupling", "gauss-seidel")
-    iterations = getattr(args, "iterations", 0)
-    result = run_fmus(preset, h, coupling, iterations, build_dir=args.build_dir or DEFAULT_BUILD_DIR,
-                      progress=progress)
-    return result, {"solver": "co-simulation (FMUs)", "coupling": coupling, "exchange_period_s": h,
-                    "iterations": iterations}
-
-
 def cmd_validate(args: argparse.Namespace) -> int:
     import json
     from master import en50318
     from master.report import write_report, write_validation_report
-    from master.results import write_results
+    from master.run import run_case
     from models.presets import load_preset
+    options = _solver_options(args)
     results = {}
     for speed in en50318.SPEEDS:
         preset = load_preset(en50318.PRESET).replace(**{"simulation.speed_kmh": float(speed)})
-        result, solver = _simulate(preset, args, _progress(False))
         folder = args.out / str(speed)
-        summary = write_results(result, folder, {"preset": preset.name, "dropper_model": preset.simulation.dropper_model,
-                                                 "speed_kmh": float(speed), "duration_s": preset.duration, **solver})
+        _, summary = run_case(preset, options=options, out=folder, progress=_progress(False))
         rows = en50318.check(summary, speed)
         write_report(folder, title=f"EN 50318 reference model at {speed} km/h")
         results[speed] = {"rows": rows, "summary": summary}
@@ -450,19 +439,10 @@ def main(argv: list[str] | None = None) -> int:
                     "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
                     "sweep": cmd_sweep, "study": cmd_study}
         return commands[args.command](args)
-    except UsageError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_USAGE
-    except ParameterError as err:   # a bad value given by the user
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_USAGE
-    except ClusterError as err:     # a --scheduler that cannot be reached
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_USAGE
     except FmuError as err:         # an FMU refused a step or failed: one line, status 1
         print(f"error: {err}", file=sys.stderr)
         return 1
-    except FileNotFoundError as err:
+    except USER_MISTAKES as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

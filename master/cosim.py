@@ -1,259 +1,339 @@
 """The co-simulation master: a fixed exchange period, Gauss–Seidel or Jacobi ordering.
 
-It drives two *ports*, a catenary and a pantograph, through a small protocol, so the same loop
-steps FMUs through fmpy (:mod:`master.fmu`) and, in tests, the slave classes of
-:mod:`models.slaves` directly (:class:`DirectCatenary`, :class:`DirectPantograph`). The built-in
-vehicle moves the pantograph at constant speed from its start position, with optional roof motion.
+It drives two *ports*, a catenary and a pantograph, through a small typed protocol (the records of
+:mod:`models.interface`), so the same loop steps FMUs through fmpy (:class:`FmuCatenary`,
+:class:`FmuPantograph`) and, in tests, the slave classes of :mod:`models.coupling.slaves` directly
+(:class:`DirectCatenary`, :class:`DirectPantograph`). The built-in vehicle moves the pantograph at
+constant speed from its start position, with no roof motion.
 
 Time is ``n·h`` from an integer counter. Gauss–Seidel: the pantograph steps first with the
 catenary's outputs at t_n (its height, velocity and the affine model of its next-step height), then
 the catenary steps with the pantograph's force at t_{n+1}. Jacobi: both step from t_n values, the
-catenary with the force extrapolated linearly from the last two exchanges. ``iterations > 0``
-repeats each exchange with the newest values after rolling both ports back to t_n (FMU state
-get/set), for strong coupling.
+catenary with the force extrapolated linearly from the last two exchanges (``extrapolate``), or
+with the force of t_n as it is. ``iterations > 0`` repeats each exchange with the newest values
+after rolling both ports back to t_n (FMU state get/set), for strong coupling.
 """
 from __future__ import annotations
 
+import dataclasses
+import math
 import time as _time
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable, Literal, Protocol, get_args
 
 import numpy as np
 
+from master.fmu import FmuInstance
+from models.coupling.record import Recorder
+from models.coupling.slaves import CatenarySlave, PantographSlave
+from models.coupling.start import StaticHead, static_head
+from models.interface import (CATENARY, PANTOGRAPH, BaseMotion, CatenaryInputs, HeadSignals, PantographInputs,
+                              WireSignals, record_names)
+from models.pantograph.model import PantographModel
+from models.params import ParameterError
 from models.presets import Preset
-from models.slaves import CatenarySlave, PantographSlave
+from models.timegrid import step_count, whole_multiple
 
-COUPLINGS = ("gauss-seidel", "jacobi")
+Coupling = Literal["gauss-seidel", "jacobi"]
+COUPLINGS: tuple[str, ...] = get_args(Coupling)
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class CouplingOptions:
+    """How the master couples the units.
+
+    exchange_period: s, a whole multiple of the internal time step (None: the time step itself);
+    coupling: ``gauss-seidel`` or ``jacobi``; iterations: extra passes per exchange by state
+    rollback; explicit: hide the catenary's compliance from the pantograph (plain explicit
+    coupling, for comparison); extrapolate: give the Jacobi catenary the force extrapolated
+    linearly from the last two exchanges (else the force of t_n, as fixed-step importers such as
+    libcosim do)."""
+
+    exchange_period: float | None = None
+    coupling: str = "gauss-seidel"
+    iterations: int = 0
+    explicit: bool = False
+    extrapolate: bool = True
+
+    def __post_init__(self) -> None:
+        if self.coupling not in COUPLINGS:
+            raise ParameterError("coupling", self.coupling, f"choose from {', '.join(COUPLINGS)}")
+        if isinstance(self.iterations, bool) or not isinstance(self.iterations, int) or self.iterations < 0:
+            raise ParameterError("iterations", self.iterations, "must be an integer >= 0")
+        h = self.exchange_period
+        if h is not None and not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise ParameterError("exchange_period", h, "must be a finite number > 0")
+
+    def for_time_step(self, time_step: float) -> CouplingOptions:
+        """These options with the exchange period resolved for ``time_step`` and checked to be a whole
+        multiple of it."""
+        h = time_step if self.exchange_period is None else float(self.exchange_period)
+        whole_multiple("exchange_period", h, time_step)
+        return dataclasses.replace(self, exchange_period=h)
 
 
 class CatenaryPort(Protocol):
     def initialize(self, position: float, speed: float) -> None: ...
-    def step(self, t: float, h: float, position: float, speed: float, contact_force: float) -> None: ...
-    def outputs(self) -> dict[str, float]: ...
-    def get_state(self): ...
-    def set_state(self, state) -> None: ...
-    def free_state(self, state) -> None: ...
+    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None: ...
+    def outputs(self) -> WireSignals: ...
+    def get_state(self) -> Any: ...
+    def set_state(self, state: Any) -> None: ...
+    def free_state(self, state: Any) -> None: ...
 
 
 class PantographPort(Protocol):
-    def initialize(self, wire: dict[str, float], base: tuple[float, float], speed: float) -> None: ...
-    def step(self, t: float, h: float, wire: dict[str, float], base: tuple[float, float], speed: float) -> None: ...
-    def outputs(self) -> dict[str, float]: ...
-    def get_state(self): ...
-    def set_state(self, state) -> None: ...
-    def free_state(self, state) -> None: ...
+    def initialize(self, inputs: PantographInputs) -> None: ...
+    def step(self, t: float, h: float, inputs: PantographInputs) -> None: ...
+    def outputs(self) -> HeadSignals: ...
+    def get_state(self) -> Any: ...
+    def set_state(self, state: Any) -> None: ...
+    def free_state(self, state: Any) -> None: ...
 
 
-@dataclass
+@dataclass(frozen=True)
 class Vehicle:
-    """Constant speed (m/s) from a start position (m); ``roof(t) -> (z, ż)`` optional."""
+    """Constant speed (m/s) from a start position (m), no roof motion."""
 
     start: float
     speed: float
-    roof: Callable[[float], tuple[float, float]] | None = None
 
     def position(self, t: float) -> float:
         return self.start + self.speed * t
 
-    def base(self, t: float) -> tuple[float, float]:
-        return self.roof(t) if self.roof else (0.0, 0.0)
+    def base(self, t: float) -> BaseMotion:
+        return BaseMotion(0.0, 0.0)
 
 
-class _DirectState:
-    """State save/restore of a port around an in-process slave (``self.slave``)."""
+# ---- in-process ports ---------------------------------------------------------------------------
 
-    slave: CatenarySlave | PantographSlave
+class DirectCatenary:
+    """A :class:`CatenarySlave` behind the port protocol (no FMI), started against ``head``."""
 
-    def get_state(self):
+    def __init__(self, slave: CatenarySlave, head: StaticHead | None):
+        self.slave = slave
+        self.head = head
+
+    def initialize(self, position: float, speed: float) -> None:
+        self.slave.initialize(position=position, speed=speed, head=self.head)
+
+    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
+        self.slave.do_step(h, inputs)
+
+    def outputs(self) -> WireSignals:
+        return self.slave.outputs()
+
+    def get_state(self) -> Any:
         return self.slave.get_state()
 
-    def set_state(self, state) -> None:
+    def set_state(self, state: Any) -> None:
         self.slave.set_state(state)
 
-    def free_state(self, state) -> None:
+    def free_state(self, state: Any) -> None:
         pass
 
 
-class _FmuState:
-    """State save/restore of a port around an FMU instance (``self.fmu``)."""
-
-    fmu: object
-
-    def get_state(self):
-        return self.fmu.get_state()
-
-    def set_state(self, state) -> None:
-        self.fmu.set_state(state)
-
-    def free_state(self, state) -> None:
-        self.fmu.free_state(state)
-
-
-class DirectCatenary(_DirectState):
-    """A :class:`CatenarySlave` behind the port protocol (no FMI)."""
-
-    def __init__(self, slave: CatenarySlave):
-        self.slave = slave
-
-    def initialize(self, position: float, speed: float) -> None:
-        self.slave.initialize(position, speed)
-
-    def step(self, t, h, position, speed, contact_force) -> None:
-        self.slave.do_step(h, position, speed, contact_force)
-
-    def outputs(self) -> dict[str, float]:
-        s = self.slave
-        return {"wire_height": s.wire_height, "wire_velocity": s.wire_velocity,
-                "predicted_height": s.predicted_height, "compliance": s.compliance}
-
-
-class DirectPantograph(_DirectState):
+class DirectPantograph:
     """A :class:`PantographSlave` behind the port protocol (no FMI)."""
 
     def __init__(self, slave: PantographSlave):
         self.slave = slave
 
-    def initialize(self, wire, base, speed) -> None:
-        self.slave.start(wire["wire_height"], speed, base[0], base[1])
+    def initialize(self, inputs: PantographInputs) -> None:
+        self.slave.start(wire_height=inputs.wire_height, speed=inputs.speed,
+                         base=BaseMotion(inputs.base_displacement, inputs.base_velocity))
 
-    def step(self, t, h, wire, base, speed) -> None:
-        self.slave.do_step(h, wire["wire_height"], wire["wire_velocity"], wire["predicted_height"],
-                           wire["compliance"], base[0], base[1], speed)
+    def step(self, t: float, h: float, inputs: PantographInputs) -> None:
+        self.slave.do_step(h, inputs)
 
-    def outputs(self) -> dict[str, float]:
-        return {"contact_force": self.slave.force, "head_height": self.slave.head_height}
+    def outputs(self) -> HeadSignals:
+        return self.slave.outputs()
+
+    def get_state(self) -> Any:
+        return self.slave.get_state()
+
+    def set_state(self, state: Any) -> None:
+        self.slave.set_state(state)
+
+    def free_state(self, state: Any) -> None:
+        pass
 
 
-@dataclass
+def preset_static_head(preset: Preset) -> StaticHead:
+    """The pantograph head of ``preset`` at its speed, as the catenary's static start needs it."""
+    return static_head(PantographModel(preset.pantograph), preset.simulation.speed_kmh)
+
+
+def direct_ports(preset: Preset) -> tuple[DirectCatenary, DirectPantograph]:
+    """In-process ports for a preset (no FMI), the catenary started against the preset's pantograph."""
+    sim = preset.simulation
+    return (DirectCatenary(CatenarySlave(preset), preset_static_head(preset)),
+            DirectPantograph(PantographSlave(preset.pantograph, time_step=sim.time_step, rho_inf=sim.rho_inf)))
+
+
+# ---- FMU ports ----------------------------------------------------------------------------------
+
+CATENARY_INPUTS = record_names(CatenaryInputs)
+WIRE_OUTPUTS = record_names(WireSignals)
+PANTOGRAPH_INPUTS = record_names(PantographInputs)
+HEAD_OUTPUTS = record_names(HeadSignals)
+assert set(CATENARY_INPUTS) <= set(CATENARY.names("input")) and set(WIRE_OUTPUTS) <= set(CATENARY.names("output"))
+assert set(PANTOGRAPH_INPUTS) <= set(PANTOGRAPH.names("input")) and set(HEAD_OUTPUTS) <= set(PANTOGRAPH.names("output"))
+
+
+def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = ""
+                   ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The parameters of the catenary and pantograph FMUs for ``preset`` (read by the FMUs from
+    ``preset_ref``, a shipped name or a TOML file): the catenary starts statically pressed by the
+    preset's pantograph head."""
+    head = preset_static_head(preset)
+    catenary = {"preset": preset_ref, "static_start": True, "head_free_height": head.free_height,
+                "head_compliance": head.compliance, "contact_stiffness": head.contact_stiffness,
+                "results_folder": results_folder}
+    return catenary, {"preset": preset_ref}
+
+
+class _FmuPort:
+    """State save/restore of a port around an FMU instance (``self.fmu``)."""
+
+    def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
+        self.fmu = instance
+        self.parameters = parameters
+
+    def get_state(self) -> Any:
+        return self.fmu.get_state()
+
+    def set_state(self, state: Any) -> None:
+        self.fmu.set_state(state)
+
+    def free_state(self, state: Any) -> None:
+        self.fmu.free_state(state)
+
+
+class FmuCatenary(_FmuPort):
+    """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
+
+    def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
+        super().__init__(instance, parameters)
+        self._in = instance.refs(CATENARY_INPUTS)
+        self._out = instance.refs(WIRE_OUTPUTS)
+
+    def initialize(self, position: float, speed: float) -> None:
+        self.fmu.setup(self.parameters, {"position": position, "speed": speed})
+
+    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
+        self.fmu.set_reals_by_ref(self._in, [float(inputs.position), float(inputs.speed), float(inputs.contact_force)])
+        self.fmu.do_step(t, h)
+
+    def outputs(self) -> WireSignals:
+        return WireSignals(*self.fmu.get_reals_by_ref(self._out))
+
+
+class FmuPantograph(_FmuPort):
+    """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
+
+    def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
+        super().__init__(instance, parameters)
+        self._in = instance.refs(PANTOGRAPH_INPUTS)
+        self._out = instance.refs(HEAD_OUTPUTS)
+
+    def initialize(self, inputs: PantographInputs) -> None:
+        self.fmu.setup(self.parameters, dataclasses.asdict(inputs))
+
+    def step(self, t: float, h: float, inputs: PantographInputs) -> None:
+        self.fmu.set_reals_by_ref(self._in, [float(getattr(inputs, n)) for n in PANTOGRAPH_INPUTS])
+        self.fmu.do_step(t, h)
+
+    def outputs(self) -> HeadSignals:
+        return HeadSignals(*self.fmu.get_reals_by_ref(self._out))
+
+
+# ---- the loop -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
 class CoSimResult:
-    """Exchanged signals at the communication points."""
+    """Exchanged signals at the communication points (a structured array, time first)."""
 
-    time: np.ndarray
-    position: np.ndarray
-    contact_force: np.ndarray
-    head_height: np.ndarray
-    wire_height: np.ndarray
+    rows: np.ndarray
     wall_time: float
 
+    @property
+    def time(self) -> np.ndarray:
+        return self.rows["time"]
 
-def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehicle, duration: float,
-               exchange_period: float, coupling: str = "gauss-seidel", iterations: int = 0,
-               explicit: bool = False, extrapolate: bool = True,
-               progress: Callable[[int, int], None] | None = None) -> CoSimResult:
-    """Run the co-simulation for ``duration`` s; ``explicit`` hides the catenary's compliance from
-    the pantograph (plain explicit coupling, for comparison); ``extrapolate=False`` gives the
-    Jacobi catenary the force of t_n as it is (as fixed-step importers such as libcosim do)."""
-    if coupling not in COUPLINGS:
-        raise ValueError(f"coupling = {coupling!r}: choose from {', '.join(COUPLINGS)}")
-    if not exchange_period > 0:
-        raise ValueError(f"exchange_period = {exchange_period!r}: must be > 0")
-    n_steps = int(round(duration / exchange_period))
-    h = exchange_period
+    @property
+    def position(self) -> np.ndarray:
+        return self.rows["position"]
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        return self.rows["contact_force"]
+
+    @property
+    def head_height(self) -> np.ndarray:
+        return self.rows["head_height"]
+
+    @property
+    def wire_height(self) -> np.ndarray:
+        return self.rows["wire_height"]
+
+
+EXCHANGE_DTYPE = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force", "f8"), ("head_height", "f8"),
+                           ("wire_height", "f8")])
+
+
+def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehicle, *, duration: float,
+               options: CouplingOptions, progress: Progress | None = None) -> CoSimResult:
+    """Run the co-simulation for ``duration`` s with ``options`` (its exchange period resolved, see
+    :meth:`CouplingOptions.for_time_step`); ``progress(exchange, n_exchanges)`` is called now and then."""
+    h = options.exchange_period
+    if h is None:
+        raise ParameterError("exchange_period", h, "must be resolved with CouplingOptions.for_time_step")
+    n_steps = step_count(duration, h)
+    gauss_seidel = options.coupling == "gauss-seidel"
+    iterations = options.iterations
     wall0 = _time.perf_counter()
-    catenary.initialize(vehicle.position(0.0), vehicle.speed)
-    rec = np.zeros((n_steps + 1, 5))
-    wire = dict(catenary.outputs())
-    force_hist = [np.nan, np.nan]
-
-    def wire_inputs(out: dict) -> dict:
-        return {**out, "compliance": 0.0} if explicit else out
-
+    speed = vehicle.speed
+    catenary.initialize(vehicle.position(0.0), speed)
+    rec = Recorder(EXCHANGE_DTYPE, capacity=n_steps + 1)
+    wire = catenary.outputs()
+    pantograph.initialize(PantographInputs.of(wire, vehicle.base(0.0), speed))
+    pan_out = pantograph.outputs()
+    force_hist = [math.nan, math.nan]
     report = max(1, n_steps // 100)
     for n in range(n_steps + 1):
         t = n * h
-        if n == 0:
-            pantograph.initialize(wire, vehicle.base(0.0), vehicle.speed)
-            pan_out = pantograph.outputs()
-        rec[n] = (t, vehicle.position(t), pan_out["contact_force"], pan_out["head_height"], wire["wire_height"])
+        rec.append((t, vehicle.position(t), pan_out.contact_force, pan_out.head_height, wire.wire_height))
         if n == n_steps:
             break
         states = (catenary.get_state(), pantograph.get_state()) if iterations else None
-        force_hist = [force_hist[1], pan_out["contact_force"]]
-        step_wire = wire_inputs(wire)
+        force_hist = [force_hist[1], pan_out.contact_force]
+        step_wire = wire.explicit() if options.explicit else wire
+        base, position = vehicle.base(t), vehicle.position(t)
+        new_wire = wire
         for it in range(iterations + 1):
-            if it:
+            if states is not None and it:
                 catenary.set_state(states[0])
                 pantograph.set_state(states[1])
                 # the wire over the step from the previous pass: linear from t_n to its t_{n+1} height
-                step_wire = {**step_wire, "wire_velocity": (new_wire["wire_height"] - wire["wire_height"]) / h}
-            if coupling == "gauss-seidel" or it:
-                pantograph.step(t, h, step_wire, vehicle.base(t), vehicle.speed)
+                step_wire = dataclasses.replace(step_wire,
+                                                wire_velocity=(new_wire.wire_height - wire.wire_height) / h)
+            if gauss_seidel or it:
+                pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
                 new_pan = pantograph.outputs()
-                catenary.step(t, h, vehicle.position(t), vehicle.speed, new_pan["contact_force"])
+                catenary.step(t, h, CatenaryInputs(position, speed, new_pan.contact_force))
             else:
                 f0, f1 = force_hist
-                force = f1 if (np.isnan(f0) or not extrapolate) else 2 * f1 - f0
-                catenary.step(t, h, vehicle.position(t), vehicle.speed, max(force, 0.0))
-                pantograph.step(t, h, step_wire, vehicle.base(t), vehicle.speed)
+                force = f1 if (math.isnan(f0) or not options.extrapolate) else 2 * f1 - f0
+                catenary.step(t, h, CatenaryInputs(position, speed, max(force, 0.0)))
+                pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
                 new_pan = pantograph.outputs()
             new_wire = catenary.outputs()
-        if states:
+        if states is not None:
             catenary.free_state(states[0])
             pantograph.free_state(states[1])
         pan_out = new_pan
         wire = new_wire
         if progress and (n + 1) % report == 0:
             progress(n + 1, n_steps)
-    return CoSimResult(time=rec[:, 0], position=rec[:, 1], contact_force=rec[:, 2], head_height=rec[:, 3],
-                       wire_height=rec[:, 4], wall_time=_time.perf_counter() - wall0)
-
-
-def direct_ports(preset: Preset, dropper_model: str | None = None) -> tuple[DirectCatenary, DirectPantograph]:
-    """In-process ports for a preset (no FMI)."""
-    sim = preset.simulation
-    return (DirectCatenary(CatenarySlave(preset, dropper_model)),
-            DirectPantograph(PantographSlave(preset.pantograph, sim.time_step, sim.rho_inf)))
-
-
-CATENARY_OUTPUTS = ["wire_height", "wire_velocity", "predicted_height", "compliance"]
-
-
-class FmuCatenary(_FmuState):
-    """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
-
-    INPUTS = ["position", "speed", "contact_force"]
-
-    def __init__(self, instance, parameters: dict):
-        self.fmu = instance
-        self.parameters = parameters
-        self._in = instance.refs(self.INPUTS)
-        self._out = instance.refs(CATENARY_OUTPUTS)
-
-    def initialize(self, position: float, speed: float) -> None:
-        self.fmu.setup(self.parameters, {"position": position, "speed": speed})
-
-    def step(self, t, h, position, speed, contact_force) -> None:
-        self.fmu.set_reals_by_ref(self._in, [float(position), float(speed), float(contact_force)])
-        self.fmu.do_step(t, h)
-
-    def outputs(self) -> dict[str, float]:
-        return dict(zip(CATENARY_OUTPUTS, self.fmu.get_reals_by_ref(self._out)))
-
-
-class FmuPantograph(_FmuState):
-    """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
-
-    INPUTS = ["wire_height", "wire_velocity", "predicted_height", "wire_compliance",
-              "base_displacement", "base_velocity", "speed"]
-
-    def __init__(self, instance, parameters: dict):
-        self.fmu = instance
-        self.parameters = parameters
-        self._in = instance.refs(self.INPUTS)
-        self._out = instance.refs(["contact_force", "head_height"])
-
-    @staticmethod
-    def _values(wire, base, speed) -> list[float]:
-        return [float(wire["wire_height"]), float(wire["wire_velocity"]), float(wire["predicted_height"]),
-                float(wire["compliance"]), float(base[0]), float(base[1]), float(speed)]
-
-    def initialize(self, wire, base, speed) -> None:
-        self.fmu.setup(self.parameters, dict(zip(self.INPUTS, self._values(wire, base, speed))))
-
-    def step(self, t, h, wire, base, speed) -> None:
-        self.fmu.set_reals_by_ref(self._in, self._values(wire, base, speed))
-        self.fmu.do_step(t, h)
-
-    def outputs(self) -> dict[str, float]:
-        f, z = self.fmu.get_reals_by_ref(self._out)
-        return {"contact_force": f, "head_height": z}
+    return CoSimResult(rec.rows, _time.perf_counter() - wall0)

@@ -18,22 +18,16 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+from master.errors import FmuError
+
+__all__ = ["FmuError", "FmuInstance", "build_fmus", "fmus_up_to_date", "DEFAULT_BUILD_DIR"]
+
 ROOT = Path(__file__).resolve().parents[1]
 FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py",
                "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py",
                "PantocatVehicle": ROOT / "fmus" / "vehicle" / "vehicle_fmu.py"}
-FMU_COMMON = ROOT / "fmus" / "fmu_state.py"     # bundled with the catenary and pantograph FMUs
+FMU_COMMON = ROOT / "fmus" / "fmu_common.py"    # bundled with every FMU
 DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
-
-
-class FmuError(RuntimeError):
-    """An FMI call failed; ``status`` is the FMI status, ``messages`` what the FMU logged."""
-
-    def __init__(self, message: str, status: int | None = None, messages: list[str] | None = None):
-        self.status = status
-        self.messages = messages or []
-        detail = "; ".join(self.messages[-3:])
-        super().__init__(f"{message}" + (f": {detail}" if detail else ""))
 
 
 def _sources() -> list[Path]:
@@ -63,8 +57,7 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
         with tempfile.TemporaryDirectory() as tmp:
             staging = Path(tmp) / "models"
             shutil.copytree(ROOT / "models", staging, ignore=shutil.ignore_patterns("__pycache__"))
-            extra = [str(FMU_COMMON)] if "from fmu_state import" in script.read_text() else []
-            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging), *extra,
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging), str(FMU_COMMON),
                    "-d", tmp, "--handle-state", "--serialize-state"]
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
             built = Path(tmp) / f"{name}.fmu"

@@ -4,7 +4,7 @@
     summary.json     statistics with SI units and stable keys
     contact.csv      time, position, contact force (raw and 0–20 Hz), head and wire heights
     timeseries.npz   every series: the above plus each dropper's force, uplift and load at each
-                     support, slack-dropper count, pantograph mass displacements
+                     support, slack-dropper count
 
 The folder is written to a temporary sibling and moved into place at the end, so an interrupted or
 failed write never leaves a half-written folder behind.
@@ -23,47 +23,41 @@ import numpy as np
 
 from master.analysis import analyze, lowpass
 from master.files import UMASK
-from models.monolithic import RunResult
+from models.coupling.record import RunResult
 
 SUMMARY_VERSION = 2
 
 
-def _series(result: RunResult) -> dict[str, np.ndarray]:
-    """The arrays written to timeseries.npz (dropper spans and indices 1-based)."""
-    return dict(time=result.time, position=result.position, contact_force=result.contact_force,
-                head_height=result.head_height, wire_height=result.wire_height,
-                dropper_force=result.dropper_force, dropper_x=result.dropper_x,
-                dropper_span=result.dropper_span + 1, dropper_index=result.dropper_index + 1,
-                dropper_static_force=result.dropper_static_force, support_x=result.support_x,
-                support_uplift=result.support_uplift, support_force=result.support_force,
-                slack_droppers=result.slack_droppers, pantograph=result.pantograph)
+def case_inputs(result: RunResult, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """summary.json's ``inputs`` block: the case, the solver, and ``extra`` entries."""
+    preset, sim = result.preset, result.preset.simulation
+    return {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
+            "duration_s": preset.duration, "time_step_s": sim.time_step, **result.info.inputs(), **(extra or {})}
 
 
-def summarize(result: RunResult, inputs: dict[str, Any] | None = None,
-              section: tuple[float, float] | None = None) -> dict[str, Any]:
+def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
+              extra_inputs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The summary.json content of a run."""
     line = result.preset.catenary.line
-    stats = analyze(_series(result), line.span_length, line.n_spans, section)
+    stats = analyze(result.series(), line.span_length, line.n_spans, section)
     sim = result.simulated_time
     return {"version": SUMMARY_VERSION,
-            "inputs": inputs or {"preset": result.preset.name, "dropper_model": result.dropper_model,
-                                 "speed_kmh": result.preset.simulation.speed_kmh},
+            "inputs": case_inputs(result, extra_inputs),
             **stats,
             "timing": {"wall_s": result.wall_time, "simulated_s": sim,
                        "real_time_factor": result.wall_time / sim if sim > 0 else float("nan")}}
 
 
-def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = None,
-                  section: tuple[float, float] | None = None) -> dict[str, Any]:
+def write_results(result: RunResult, out: Path, *, section: tuple[float, float] | None = None,
+                  extra_inputs: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the results folder ``out`` (replacing an earlier one) and return the summary."""
     out = Path(out)
-    summary = summarize(result, inputs, section)
+    summary = summarize(result, section=section, extra_inputs=extra_inputs)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     os.chmod(tmp, 0o777 & ~UMASK)              # as a folder made by mkdir (mkdtemp makes it private)
     try:
-        preset_text = result.preset.replace(**{"simulation.dropper_model": result.dropper_model}).to_toml()
-        (tmp / "inputs.toml").write_text(preset_text, encoding="utf-8")
+        (tmp / "inputs.toml").write_text(result.preset.to_toml(), encoding="utf-8")
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         filtered = lowpass(result.contact_force, float(result.time[1] - result.time[0]))
         with open(tmp / "contact.csv", "w", newline="", encoding="utf-8") as fh:
@@ -72,7 +66,7 @@ def write_results(result: RunResult, out: Path, inputs: dict[str, Any] | None = 
                         "wire_height_m"])
             w.writerows(np.column_stack([result.time, result.position, result.contact_force, filtered,
                                          result.head_height, result.wire_height]).tolist())
-        np.savez_compressed(tmp / "timeseries.npz", **_series(result))
+        np.savez_compressed(tmp / "timeseries.npz", **result.series())
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
             out.rename(old / out.name)

@@ -14,32 +14,23 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from master.cosim import fmu_parameters, preset_static_head
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
+from models import interface
+from models.coupling.slaves import CatenarySlave
 from models.presets import Preset
-from models.slaves import CatenarySlave
 
-CONNECTIONS = [
-    ("vehicle", "position", "catenary", "position"),
-    ("vehicle", "base_displacement", "pantograph", "base_displacement"),
-    ("vehicle", "base_velocity", "pantograph", "base_velocity"),
-    ("catenary", "wire_height", "pantograph", "wire_height"),
-    ("catenary", "wire_velocity", "pantograph", "wire_velocity"),
-    ("catenary", "predicted_height", "pantograph", "predicted_height"),
-    ("catenary", "compliance", "pantograph", "wire_compliance"),
-    ("pantograph", "contact_force", "catenary", "contact_force"),
-]
-CONNECTORS = {
-    "vehicle": [("position", "output"), ("base_displacement", "output"), ("base_velocity", "output")],
-    "catenary": [("position", "input"), ("speed", "input"), ("contact_force", "input"), ("wire_height", "output"),
-                 ("wire_velocity", "output"), ("predicted_height", "output"), ("compliance", "output")],
-    "pantograph": [("wire_height", "input"), ("wire_velocity", "input"), ("predicted_height", "input"),
-                   ("wire_compliance", "input"), ("base_displacement", "input"), ("base_velocity", "input"),
-                   ("speed", "input"), ("contact_force", "output"), ("head_height", "output")],
-}
-SOURCES = {"vehicle": "PantocatVehicle", "catenary": "PantocatCatenary", "pantograph": "PantocatPantograph"}
+UNITS = {unit.name: unit for unit in interface.UNITS}
+SOURCES = {name: unit.model_identifier for name, unit in UNITS.items()}
+CONNECTIONS = interface.connections()
 
 
-def _value(v) -> str:
+def connectors(unit: interface.Unit) -> list[tuple[str, str]]:
+    """(name, kind) of the Real inputs and outputs of ``unit``: its SSP connectors."""
+    return [(v.name, v.causality) for v in unit.variables if v.causality in ("input", "output") and v.type == "Real"]
+
+
+def _value(v: bool | int | float | str) -> str:
     if isinstance(v, bool):
         return f"<ssv:Boolean value={quoteattr(str(v).lower())}/>"
     if isinstance(v, int):
@@ -53,17 +44,17 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
     """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``)."""
     sim = preset.simulation
     cat = CatenarySlave(preset)
-    force0 = cat.initialize(sim.start_position, sim.speed)
-    params = {
+    force0 = cat.initialize(position=sim.start_position, speed=sim.speed, head=preset_static_head(preset))
+    wire = cat.outputs()
+    cat_par, pan_par = fmu_parameters(preset, preset_ref)
+    params: dict[str, dict[str, bool | int | float | str]] = {
         "vehicle": {"start_position": float(sim.start_position), "speed": float(sim.speed)},
-        "catenary": {"preset": preset_ref, "dropper_model": sim.dropper_model,
-                     "time_step": float(sim.time_step), "start_position": float(sim.start_position),
-                     "position": float(sim.start_position),
-                     "speed": float(sim.speed), "contact_force": float(force0)},
-        "pantograph": {"preset": preset_ref, "time_step": float(sim.time_step), "speed": float(sim.speed),
-                       "use_start_wire_height": True, "start_wire_height": float(cat.wire_height),
-                       "wire_height": float(cat.wire_height), "wire_velocity": 0.0,
-                       "predicted_height": float(cat.predicted_height), "wire_compliance": float(cat.compliance)},
+        "catenary": {**cat_par, "position": float(sim.start_position), "speed": float(sim.speed),
+                     "contact_force": float(force0)},
+        "pantograph": {**pan_par, "speed": float(sim.speed), "use_start_wire_height": True,
+                       "start_wire_height": wire.wire_height, "wire_height": wire.wire_height,
+                       "wire_velocity": 0.0, "predicted_height": wire.predicted_height,
+                       "wire_compliance": wire.wire_compliance},
     }
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -74,7 +65,7 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
     for comp, fmu in SOURCES.items():
         lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" type="application/x-fmu-sharedlibrary">')
         lines.append("        <ssd:Connectors>")
-        for name, kind in CONNECTORS[comp]:
+        for name, kind in connectors(UNITS[comp]):
             lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
         lines.append("        </ssd:Connectors>")
         lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")

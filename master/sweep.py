@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from master.errors import ClusterError
 from master.files import UMASK
 from models.params import ParameterError
 
@@ -51,10 +52,6 @@ STAT_COLUMNS = {
 FIXED_COLUMNS = ["case", "status", "preset", "preset_digest", "section_m", "dropper_model", "speed_kmh"]
 TAIL_COLUMNS = [*STAT_COLUMNS, "droppers_slack", "dropper_force_max_N", "dropper_force_min_N",
                 "wall_s", "cpu_s", "real_time_factor", "worker", "results", "error"]
-
-
-class ClusterError(RuntimeError):
-    """The Dask cluster could not be reached or started."""
 
 
 @dataclass(frozen=True)
@@ -222,9 +219,9 @@ def warm_up(build_dir: str) -> None:
             pass
 
 
-def run_case(case: Case, out: str, build_dir: str) -> dict[str, Any]:
-    """Run one case through the FMUs and write its results folder; returns its table row.
-    Errors are caught and returned in the row (``status = failed``).
+def worker_case(case: Case, out: str, build_dir: str) -> dict[str, Any]:
+    """Run one case through the FMUs (:func:`master.run.run_case`) and write its results folder;
+    returns its table row. Errors are caught and returned in the row (``status = failed``).
 
     ``cpu_s`` and ``wall_s`` are the CPU time of this thread (the FMUs run in it) and the wall time
     of the simulation: model build, static start and co-simulation, not writing the results."""
@@ -233,18 +230,16 @@ def run_case(case: Case, out: str, build_dir: str) -> dict[str, Any]:
     wall0, cpu0 = time.perf_counter(), time.thread_time()
     try:
         from master.results import write_results
-        from master.run import run_fmus
+        from master.run import SolverOptions, simulate
         preset = case.resolve()
         sim = preset.simulation
         row.update(dropper_model=sim.dropper_model, speed_kmh=sim.speed_kmh)
-        result = run_fmus(preset, build_dir=Path(build_dir), unzip_dirs=_worker_unzip_dirs(build_dir))
+        result = simulate(preset, options=SolverOptions(build_dir=Path(build_dir)),
+                          unzip_dirs=_worker_unzip_dirs(build_dir))
         cpu, wall = time.thread_time() - cpu0, time.perf_counter() - wall0
         folder = Path(out) / CASES / case.key
-        inputs = {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
-                  "duration_s": preset.duration, "time_step_s": sim.time_step,
-                  "solver": "co-simulation (FMUs)", "sweep_case": case.key,
-                  "changes": {k: _thaw(v) for k, v in case.changes}}
-        summary = write_results(result, folder, inputs, case.section)
+        summary = write_results(result, folder, section=case.section, extra_inputs={
+            "sweep_case": case.key, "changes": {k: _thaw(v) for k, v in case.changes}})
         row.update(status="ok", results=str(Path(CASES) / case.key), wall_s=wall, cpu_s=cpu,
                    real_time_factor=wall / result.simulated_time, error="", **summary_row(summary))
     except Exception as err:                   # reported in the table; the sweep goes on
@@ -385,7 +380,7 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
 
             def submit() -> Any:
                 case = queue.pop(0)
-                fut = client.submit(run_case, case, str(out), str(build), key=f"pantocat-{tag}-{case.key}", pure=False)
+                fut = client.submit(worker_case, case, str(out), str(build), key=f"pantocat-{tag}-{case.key}", pure=False)
                 futures[fut] = case
                 return fut
 

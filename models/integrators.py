@@ -82,13 +82,19 @@ class StepCoefficients:
         #: weight of forces at t_{n+1} (the rest, αf, is at t_n)
         self.force_weight = 1 - af
 
+    def rhs_matrix(self) -> np.ndarray:
+        """R (3 × 3) with [pm, pc, pk] = R·[x, v, a] and rhs = f_{n+1-αf} + M pm + C pc + K pk:
+        the one statement of the scheme's right-hand side, used by every stepper."""
+        am, af = self.alpha_m, self.alpha_f
+        return np.array([[(1 - am) * self.c0, (1 - am) * self.c1, (1 - am) * self.c2 - am],
+                         [(1 - af) * self.d0, -((1 - af) * self.d1 + af), -(1 - af) * self.d2],
+                         [-af, 0.0, 0.0]])
+
     def rhs_parts(self, x: np.ndarray, v: np.ndarray, a: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Vectors (pm, pc, pk) with rhs = f_{n+1-αf} + M pm + C pc + K pk."""
-        am, af = self.alpha_m, self.alpha_f
-        pm = (1 - am) * (self.c0 * x + self.c1 * v) + ((1 - am) * self.c2 - am) * a
-        pc = (1 - af) * self.d0 * x - ((1 - af) * self.d1 + af) * v - (1 - af) * self.d2 * a
-        pk = -af * x
+        """Vectors (pm, pc, pk) = R·[x, v, a] (:meth:`rhs_matrix`)."""
+        r = self.rhs_matrix()
+        pm, pc, pk = (r[i, 0] * x + r[i, 1] * v + r[i, 2] * a for i in range(3))
         return pm, pc, pk
 
     def update(self, x_new: np.ndarray, x: np.ndarray, v: np.ndarray, a: np.ndarray

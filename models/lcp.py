@@ -29,7 +29,7 @@ def solve_lcp(A: np.ndarray, q: np.ndarray, active: np.ndarray | None = None,
     scale = -tol * max(1.0, float(np.abs(q).max()) if n else 1.0)
     for it in range(max_block + max_murty):
         idx = np.flatnonzero(act)
-        z_idx = _solve_block(A, q, idx)
+        z_idx = solve_block(A, q, idx)
         w = q + A[:, idx] @ z_idx if idx.size else q
         bad = (w < scale) & ~act
         bad[idx] = z_idx < scale
@@ -45,7 +45,14 @@ def solve_lcp(A: np.ndarray, q: np.ndarray, active: np.ndarray | None = None,
     raise LCPError(f"complementarity problem of size {n} did not converge")
 
 
-def _solve_block(A: np.ndarray, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+def solve_linear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with a·x = b for a small dense matrix (LAPACK dgesv, no checks: the caller's matrix is a
+    principal block of a P-matrix, hence non-singular)."""
+    return _gesv(a, b)[2]
+
+
+def solve_block(A: np.ndarray, q: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """z_idx with A[idx, idx]·z_idx = −q[idx]: the candidate solution of the active set ``idx``."""
     if idx.size == 0:
         return np.zeros(0)
     if idx.size == 1:

@@ -3,7 +3,7 @@ refactorizing reference over whole runs."""
 import numpy as np
 import pytest
 
-from models.monolithic import MonolithicSolver
+from models.coupling.monolithic import MonolithicSolver
 from tests.helpers import short_line
 
 HARD_UPLIFT = {"pantograph.static_uplift": 260.0, "simulation.speed_kmh": 300.0,
@@ -17,8 +17,8 @@ def _relative(a, b):
 @pytest.mark.parametrize("dropper", ["rod", "beam", "spring"])
 def test_droppers_go_slack_and_fast_scheme_matches_reference(dropper):
     preset = short_line(**HARD_UPLIFT)
-    fast = MonolithicSolver(preset, dropper).run()
-    ref = MonolithicSolver(preset, dropper, reference=True).run()
+    fast = MonolithicSolver(preset.with_dropper_model(dropper)).run()
+    ref = MonolithicSolver(preset.with_dropper_model(dropper), reference=True).run()
     forces = fast.dropper_force
     scale = np.abs(forces).max()
     assert forces.min() >= -1e-9 * scale, "a dropper pushed"
@@ -32,7 +32,7 @@ def test_droppers_go_slack_and_fast_scheme_matches_reference(dropper):
 
 def test_linear_droppers_carry_compression():
     preset = short_line(**{**HARD_UPLIFT, "catenary.droppers.tension_only": False})
-    result = MonolithicSolver(preset, "rod").run()
+    result = MonolithicSolver(preset.with_dropper_model("rod")).run()
     assert result.dropper_force.min() < -1.0
     assert result.slack_droppers.max() == 0
 
@@ -43,8 +43,8 @@ def test_bilinear_supports_match_reference():
     preset = short_line(**{**HARD_UPLIFT, "catenary.supports.messenger_stiffness_uplift": 12500.0,
                            "catenary.droppers.tension_only": False,
                            "pantograph.static_uplift": 3000.0, "simulation.start_position": 100.0})
-    fast = MonolithicSolver(preset, "rod").run()
-    ref = MonolithicSolver(preset, "rod", reference=True).run()
+    fast = MonolithicSolver(preset.with_dropper_model("rod")).run()
+    ref = MonolithicSolver(preset.with_dropper_model("rod"), reference=True).run()
     assert (fast.support_force < 0).any(), "no support was unloaded"
     assert _relative(fast.support_force, ref.support_force) < 1e-8
     assert _relative(fast.contact_force, ref.contact_force) < 1e-8
@@ -54,7 +54,7 @@ def test_unit_diagonal_solve_matches_lapack():
     """The stepper's one-vector solve (unit-diagonal form of the banded factor) against LAPACK's
     dpbtrs and the assembled matrix, for a rod and a beam model."""
     from scipy.linalg import lapack
-    from models.monolithic import MonolithicSolver
+    from models.coupling.monolithic import MonolithicSolver
     from models.presets import load_preset
     rng = np.random.default_rng(3)
     for model in ("rod", "beam"):

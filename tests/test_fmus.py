@@ -10,11 +10,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from master.cosim import FmuCatenary, FmuPantograph, Vehicle, cosimulate
+import dataclasses
+
+from master.cosim import CouplingOptions, FmuCatenary, FmuPantograph, Vehicle, cosimulate, fmu_parameters
 from master.fmu import FmuError, FmuInstance, build_fmus
-from models.catenary.dynamics import newton_piecewise
+from models.catenary.reference import newton_piecewise
 from models.catenary.model import CatenaryModel
-from models.monolithic import MonolithicSolver
+from models.coupling.monolithic import MonolithicSolver
+from models.interface import BaseMotion, CatenaryInputs, PantographInputs
 from models.pantograph.model import PantographModel
 from tests.helpers import short_line
 
@@ -52,7 +55,8 @@ def test_catenary_fmu_settles_on_the_static_solution(fmus, tmp_path):
     position, force = 100.0, 400.0
     path = _preset_file(tmp_path, preset)
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
-        fmu.setup({"preset": str(path), "rayleigh_alpha": 12.0, "static_start": False},
+        fmu.setup({"preset": str(path), "static_start": False,
+                   "overrides": f"catenary.damping.rayleigh_alpha = 12.0\nsimulation.start_position = {position}"},
                   {"position": position, "speed": 0.0})
         fmu.set(contact_force=force)
         h = preset.simulation.time_step
@@ -74,7 +78,7 @@ def test_catenary_fmu_static_start_matches_core(fmus, tmp_path):
     solver = MonolithicSolver(preset)
     solver.start()
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
-        fmu.setup({"preset": str(path)}, {"position": 95.0, "speed": preset.simulation.speed})
+        fmu.setup(fmu_parameters(preset, str(path))[0], {"position": 95.0, "speed": preset.simulation.speed})
         height = fmu.get_reals(["wire_height"])[0]
     assert height == pytest.approx(solver.cat_step.wire_height(95.0), abs=1e-12)
 
@@ -132,18 +136,20 @@ def test_fmu_state_restore_replays_bit_identically(fmus, tmp_path):
     path = _preset_file(tmp_path, preset)
     h = preset.simulation.time_step
     with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
-        cat, pan = FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)})
+        cat_par, pan_par = fmu_parameters(preset, str(path))
+        cat, pan = FmuCatenary(c, cat_par), FmuPantograph(p, pan_par)
         vehicle = Vehicle(70.0, preset.simulation.speed)
+        base = BaseMotion(0.0, 0.0)
         cat.initialize(70.0, vehicle.speed)
-        pan.initialize(cat.outputs(), (0.0, 0.0), vehicle.speed)
+        pan.initialize(PantographInputs.of(cat.outputs(), base, vehicle.speed))
 
         def advance(n0, count):
             out = []
             for n in range(n0, n0 + count):
-                pan.step(n * h, h, cat.outputs(), (0.0, 0.0), vehicle.speed)
-                f = pan.outputs()["contact_force"]
-                cat.step(n * h, h, vehicle.position(n * h), vehicle.speed, f)
-                out.append((f, *cat.outputs().values(), *c.get_reals(["dropper_force_3"])))
+                pan.step(n * h, h, PantographInputs.of(cat.outputs(), base, vehicle.speed))
+                f = pan.outputs().contact_force
+                cat.step(n * h, h, CatenaryInputs(vehicle.position(n * h), vehicle.speed, f))
+                out.append((f, *dataclasses.astuple(cat.outputs()), *c.get_reals(["dropper_force_3"])))
             return out
 
         advance(0, 100)
@@ -166,10 +172,12 @@ def test_two_instances_of_each_fmu_in_one_process(fmus, tmp_path):
     try:
         for i, preset in enumerate(presets):
             path = _preset_file(tmp_path, preset, f"p{i}.toml")
-            cat = FmuCatenary(instances[2 * i], {"preset": str(path)})
-            pan = FmuPantograph(instances[2 * i + 1], {"preset": str(path)})
+            cat_par, pan_par = fmu_parameters(preset, str(path))
+            cat = FmuCatenary(instances[2 * i], cat_par)
+            pan = FmuPantograph(instances[2 * i + 1], pan_par)
             sim = preset.simulation
-            res = cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step)
+            res = cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                             options=CouplingOptions().for_time_step(sim.time_step))
             results.append(res.contact_force)
     finally:
         for inst in instances:
@@ -184,7 +192,8 @@ def test_bad_input_is_refused_with_a_logged_error_and_the_instance_survives(fmus
     path = _preset_file(tmp_path, preset)
     h = preset.simulation.time_step
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
-        fmu.setup({"preset": str(path)}, {"position": 50.0, "speed": 0.0})
+        fmu.setup({"preset": str(path), "overrides": "simulation.start_position = 50.0"},
+                  {"position": 50.0, "speed": 0.0})
         fmu.set(contact_force=120.0)
         state = fmu.get_state()
         fmu.set(position=1.0e4)
@@ -205,8 +214,16 @@ def test_bad_parameter_is_refused(fmus, tmp_path):
         assert "no-such-preset" in str(err.value)
     with FmuInstance(fmus["PantocatPantograph"], "pan") as fmu:
         with pytest.raises(FmuError) as err:
-            fmu.setup({"masses": "7.2,-1,5.8"}, {"wire_height": 0.0})
+            fmu.setup({"overrides": "pantograph.masses = [7.2, -1, 5.8]"}, {"wire_height": 0.0})
         assert "masses[1]" in str(err.value)
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"overrides": "catenary.contact_wire.tensoin = 27000.0"}, {"position": 0.0, "speed": 0.0})
+        assert "catenary.contact_wire.tensoin" in str(err.value) and "unknown parameter" in str(err.value)
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"static_start": True}, {"position": 0.0, "speed": 0.0})
+        assert "contact_stiffness" in str(err.value)
 
 
 FATAL_SLAVE = '''
@@ -257,8 +274,10 @@ def test_cosimulation_default_exchange_matches_monolithic(fmus, tmp_path, coupli
     path = _preset_file(tmp_path, preset)
     sim = preset.simulation
     with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
-        res = cosimulate(FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)}),
-                         Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step, coupling)
+        cat_par, pan_par = fmu_parameters(preset, str(path))
+        res = cosimulate(FmuCatenary(c, cat_par), FmuPantograph(p, pan_par),
+                         Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                         options=CouplingOptions(coupling=coupling).for_time_step(sim.time_step))
     mono = MonolithicSolver(preset).run().contact_force
     f = res.contact_force
     assert f.mean() == pytest.approx(mono.mean(), rel=0.005)
@@ -273,7 +292,7 @@ def test_serialized_state_restores_the_catenary(fmus, tmp_path):
     path = _preset_file(tmp_path, preset)
     h = preset.simulation.time_step
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
-        fmu.setup({"preset": str(path)}, {"position": 70.0, "speed": 20.0})
+        fmu.setup(fmu_parameters(preset, str(path))[0], {"position": 70.0, "speed": 20.0})
         fmu.set(contact_force=150.0)
         for n in range(20):
             fmu.set(position=70.0 + 20.0 * n * h)

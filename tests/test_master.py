@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from master.cosim import Vehicle, cosimulate, direct_ports
-from models.monolithic import MonolithicSolver
+from master.cosim import CouplingOptions, Vehicle, cosimulate, direct_ports, fmu_parameters
+from models.coupling.monolithic import MonolithicSolver
+from models.params import ParameterError
 from tests.helpers import short_line
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,8 +21,9 @@ CASE = {"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0, "simul
 def _run(preset, **kw):
     cat, pan = direct_ports(preset)
     sim = preset.simulation
-    return cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), preset.duration,
-                      kw.pop("h", sim.time_step), **kw).contact_force
+    options = CouplingOptions(exchange_period=kw.pop("h", sim.time_step), **kw)
+    return cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                      options=options).contact_force
 
 
 def test_gauss_seidel_reproduces_the_monolithic_step():
@@ -58,16 +60,17 @@ def test_iterations_through_fmus_free_their_states(tmp_path):
     fmus = build_fmus(tmp_path / "fmus")
     sim = preset.simulation
     with FmuInstance(fmus["PantocatCatenary"], "c") as c, FmuInstance(fmus["PantocatPantograph"], "p") as p:
-        res = cosimulate(FmuCatenary(c, {"preset": str(path)}), FmuPantograph(p, {"preset": str(path)}),
-                         Vehicle(sim.start_position, sim.speed), preset.duration, sim.time_step,
-                         explicit=True, iterations=2)
+        cat_par, pan_par = fmu_parameters(preset, str(path))
+        res = cosimulate(FmuCatenary(c, cat_par), FmuPantograph(p, pan_par),
+                         Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                         options=CouplingOptions(exchange_period=sim.time_step, explicit=True, iterations=2))
     direct = _run(preset, explicit=True, iterations=2)
     assert np.abs(res.contact_force - direct).max() < 1e-9 * direct.max()
 
 
 def test_bad_coupling_is_refused():
     preset = short_line(**CASE)
-    with pytest.raises(ValueError, match="coupling"):
+    with pytest.raises(ParameterError, match="coupling"):
         _run(preset, coupling="newton")
 
 
@@ -93,7 +96,7 @@ def test_cli_run_through_the_fmus(tmp_path):
     assert 100.0 < summary["contact_force"]["mean"] < 300.0
     data = np.load(out / "timeseries.npz")
     assert data["dropper_force"].shape == (data["time"].size, 36)
-    mono = MonolithicSolver(preset, "beam").run()
+    mono = MonolithicSolver(preset.with_dropper_model("beam")).run()
     assert np.abs(data["contact_force"] - mono.contact_force).max() < 1e-6 * mono.contact_force.max()
 
 

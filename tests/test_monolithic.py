@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from models.monolithic import MonolithicSolver
+from models.coupling.monolithic import MonolithicSolver
 from models.presets import load_preset
 from tests.helpers import short_line
 
@@ -21,10 +21,13 @@ def test_mean_contact_force_equals_static_uplift(name, changes):
     """Momentum balance of the pantograph over the run: the time-average of the contact force is
     the static plus aerodynamic uplift minus the ground spring's mean force k_N·mean(q_N)."""
     preset = load_preset(name).replace(**changes)
-    result = MonolithicSolver(preset).run()
+    solver = MonolithicSolver(preset)
+    lowest: list[float] = []
+    result = solver.run(observe=lambda step: lowest.append(float(solver.pan_step.q[-1])))
+    assert len(lowest) == result.time.size
     pan = preset.pantograph
     expected = (pan.static_uplift + pan.aerodynamic_force(preset.simulation.speed_kmh)
-                - pan.stiffnesses[-1] * result.pantograph[:, -1].mean())
+                - pan.stiffnesses[-1] * np.mean(lowest))
     assert result.contact_force.mean() == pytest.approx(expected, rel=0.01)
     # and the run is not trivial: the force varies and stays in contact
     assert result.contact_force.std() > 0.1 * expected
@@ -35,10 +38,11 @@ def test_start_from_static_equilibrium_has_no_transient():
     preset = short_line(**{"simulation.speed_kmh": 0.1, "simulation.start_position": 100.0,
                            "simulation.duration": 0.2})
     solver = MonolithicSolver(preset)
-    result = solver.run()
+    start: list[float] = []
+    result = solver.run(observe=lambda step: start.append(float(solver.pan_step.q[-1])) if step == 0 else None)
     f0 = result.contact_force[0]
-    assert f0 == pytest.approx(preset.pantograph.static_uplift - preset.pantograph.stiffnesses[-1]
-                               * result.pantograph[0, -1], rel=1e-9)
+    assert f0 == pytest.approx(preset.pantograph.static_uplift - preset.pantograph.stiffnesses[-1] * start[0],
+                               rel=1e-9)
     assert np.abs(result.contact_force - f0).max() < 1e-3 * f0
     assert np.abs(solver.cat_step.v).max() < 1e-3      # quasi-static: train speed × wire slope
 
@@ -50,7 +54,7 @@ def test_contact_force_of_the_three_dropper_models_agree():
                                     "simulation.duration": 2.5})
     stats = {}
     for dropper in ("rod", "beam", "spring"):
-        f = MonolithicSolver(preset, dropper).run().contact_force
+        f = MonolithicSolver(preset.with_dropper_model(dropper)).run().contact_force
         stats[dropper] = (f.mean(), f.std())
     for dropper in ("beam", "spring"):
         assert stats[dropper][0] == pytest.approx(stats["rod"][0], rel=0.015)
@@ -58,7 +62,8 @@ def test_contact_force_of_the_three_dropper_models_agree():
 
 
 def test_physics_core_never_imports_fmi_code():
-    code = ("import sys, models, models.monolithic, models.catenary.dynamics, models.presets; "
+    code = ("import sys, models, models.coupling.monolithic, models.coupling.slaves, models.interface, "
+            "models.catenary.stepper, models.catenary.reference, models.presets; "
             "bad = [m for m in sys.modules if m.split('.')[0] in ('fmpy', 'pythonfmu', 'fmus', 'master')]; "
             "print(bad); sys.exit(1 if bad else 0)")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)

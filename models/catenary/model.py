@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from models.catenary import elements as el
 from models.catenary.assembly import (CONTACT, MESSENGER, DofMap, assemble_matrix, assemble_vector,
                                       diagonal, wire_element_dofs)
+from models.catenary.droppers import DROPPER_MODELS, DropperSite
 from models.catenary.geometry import Stations, build_stations
 from models.catenary.params import CatenaryParams, WireParams, check_dropper_model
 from models.catenary.statics import StaticShape, find_shape
@@ -93,7 +94,7 @@ class CatenaryModel:
         self.lumped_mass = lumped_mass
         self.stations: Stations = build_stations(params.line)
         self.shape: StaticShape = find_shape(params, self.stations)
-        self.dofs = DofMap(self.stations.n, with_axial=dropper_model == "beam")
+        self.dofs = DofMap(self.stations.n, with_axial=DROPPER_MODELS[self.dropper_model].axial_dofs)
         self._last_points: list = []
         self._last_element = 0
         self._xs = self.stations.x.tolist()            # plain floats: fast scalar comparisons
@@ -115,12 +116,14 @@ class CatenaryModel:
 
     def dropper_axial_stiffness(self) -> np.ndarray:
         """Axial stiffness of each dropper in the selected model, N/m."""
+        return self.droppers.axial_stiffness
+
+    def _dropper_site(self) -> DropperSite:
         d = self.params.droppers
-        length = self.shape.dropper_length
-        base = np.full(length.size, d.axial_stiffness) if d.axial_stiffness else d.EA / length
-        if self.dropper_model == "spring" and d.spring_stiffness is not None:
-            return np.full(length.size, d.spring_stiffness)
-        return base
+        return DropperSite(EA=d.EA, EI=d.EI, mass_per_length=d.mass_per_length, axial_stiffness=d.axial_stiffness,
+                           spring_stiffness=d.spring_stiffness, spring_end_masses=d.spring_end_masses,
+                           length=self.shape.dropper_length, static_force=self.shape.dropper_force,
+                           nodes=self.stations.dropper, dofs=self.dofs)
 
     def _assemble(self) -> None:
         p, st, dm = self.params, self.stations, self.dofs
@@ -131,23 +134,12 @@ class CatenaryModel:
             ks += k_
             ms += m_
         d = p.droppers
-        length = self.shape.dropper_length
         wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
-        mass_d = d.mass_per_length * length
-        if self.dropper_model == "rod":
-            ms.append((np.stack([wc, wm], axis=1), el.bar_mass(length, d.mass_per_length)))
-        elif self.dropper_model == "beam":  # beam: frame element from the contact wire node (bottom) to the messenger node (top)
-            k_loc, m_loc = el.frame_matrices(length, 0.0, d.EI, self.shape.dropper_force, d.mass_per_length)
-            t_node = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])   # (a, t, θ) <- (u, w, θ)
-            t = np.zeros((6, 6))
-            t[:3, :3] = t[3:, 3:] = t_node
-            k_glob = t.T @ k_loc @ t
-            m_glob = t.T @ m_loc @ t
-            fd = np.stack([dm.index(CONTACT, c, st.dropper) for c in ("u", "w", "t")]
-                          + [dm.index(MESSENGER, c, st.dropper) for c in ("u", "w", "t")], axis=1)
-            ks.append((fd, k_glob))
-            ms.append((fd, m_glob))
-        end_mass = 0.5 * mass_d if (self.dropper_model == "spring" and d.spring_end_masses) else 0.0 * mass_d
+        #: what the selected dropper model adds (models.catenary.droppers)
+        self.droppers = DROPPER_MODELS[self.dropper_model].build(self._dropper_site())
+        ks += self.droppers.stiffness
+        ms += self.droppers.mass
+        end_mass = self.droppers.end_mass
         # clamp masses, steady-arm masses and springs
         interior = st.support[1:-1]
         w_arm = dm.index(CONTACT, "w", interior)
@@ -209,12 +201,13 @@ class CatenaryModel:
             self._last_element = e
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
-        result = (self._element_dofs[e], n, dn, e)
+        result = (self.element_dofs[e], n, dn, e)
         self._last_points = [(x, result), self._last_points[0]] if self._last_points else [(x, result)]
         return result
 
     @cached_property
-    def _element_dofs(self) -> np.ndarray:
+    def element_dofs(self) -> np.ndarray:
+        """The 4 reduced DOFs of every contact-wire element (-1 where constrained), shape (ne, 4)."""
         return wire_element_dofs(self.dofs, CONTACT)
 
     def static_height(self, x: float) -> tuple[float, float]:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 from models.params import (ParameterError, check_finite, check_non_negative, check_positive,
                            check_range)
 
-DROPPER_MODELS = ("rod", "beam", "spring")
+from models.catenary.droppers import DROPPER_MODELS
 
 
 @dataclass(frozen=True)

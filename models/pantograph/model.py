@@ -79,10 +79,7 @@ class PantographStepper:
         self.compliance = c.force_weight * self._k_eff_inv[0, 0]
         n = model.n
         # K_eff⁻¹·(M pm + C pc + K pk) as one (n × 3n) matrix acting on [q, v, a]
-        am, af = c.alpha_m, c.alpha_f
-        pm = [(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am]
-        pc = [(1 - af) * c.d0, -((1 - af) * c.d1 + af), -(1 - af) * c.d2]
-        pk = [-af, 0.0, 0.0]
+        pm, pc, pk = c.rhs_matrix()
         self._free_matrix = self._k_eff_inv @ np.hstack(
             [pm[j] * model.M + pc[j] * model.C + pk[j] * model.K for j in range(3)])
         self.q, self.v, self.a = np.zeros(n), np.zeros(n), np.zeros(n)

@@ -14,6 +14,7 @@ from typing import Any
 
 from models.catenary.params import CatenaryParams, check_dropper_model
 from models.pantograph.params import PantographParams
+from models.timegrid import whole_multiple
 from models.params import (ParameterError, check_non_negative, check_positive, check_range,
                            from_mapping, replace_path, to_mapping)
 
@@ -43,10 +44,7 @@ class SimulationParams:
         check_range("rho_inf", self.rho_inf, 0.0, 1.0)
         if self.output_step is not None:
             check_positive("output_step", self.output_step)
-            ratio = self.output_step / self.time_step
-            if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                raise ParameterError("output_step", self.output_step,
-                                     f"must be a whole multiple of time_step {self.time_step}")
+            whole_multiple("output_step", self.output_step, self.time_step, "time_step")
 
     @property
     def speed(self) -> float:
@@ -105,6 +103,15 @@ class Preset:
             out = replace_path(out, key, value)
         return out
 
+    def with_dropper_model(self, name: str) -> "Preset":
+        """A copy with another dropper model (:data:`models.catenary.droppers.DROPPER_MODELS`)."""
+        return self.replace(**{"simulation.dropper_model": name})
+
+    def with_overrides(self, text: str) -> "Preset":
+        """A copy changed by ``name = value`` TOML lines with dotted names (the FMUs' ``overrides``
+        parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused."""
+        return self.replace(**parse_overrides(text))
+
     def to_dict(self) -> dict[str, Any]:
         return to_mapping(self)
 
@@ -125,6 +132,25 @@ def check_parameter_name(preset: Preset, dotted: str) -> None:
         _lookup(preset, dotted)
     except AttributeError:
         raise ParameterError(dotted, None, "unknown parameter") from None
+
+
+def parse_overrides(text: str) -> dict[str, Any]:
+    """Dotted name -> value of ``name = value`` TOML lines (tables flattened to dotted names)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError("overrides", text, f"not valid TOML lines (name = value): {err}") from None
+    out: dict[str, Any] = {}
+
+    def flatten(prefix: str, table: dict[str, Any]) -> None:
+        for key, value in table.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, dict):
+                flatten(name + ".", value)
+            else:
+                out[name] = value
+    flatten("", data)
+    return out
 
 
 def available_presets() -> list[str]:

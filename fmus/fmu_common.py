@@ -1,9 +1,41 @@
-"""Shared by the pantocat FMU wrappers (bundled into each FMU's resources): failure reporting, and
-the FMU state, which holds the registered variables plus the whole internal state of the slave
-(``self._slave``), serialized with pickle. No method lets an exception escape into the FMI layer
-(pythonfmu turns one into fmi2Fatal)."""
+"""Shared by the pantocat FMU wrappers (bundled into each FMU's resources): the variables of a unit
+registered from its declaration in :mod:`models.interface`, failure reporting, and the FMU state,
+which holds the registered variables plus the whole internal state of the slave (``self._slave``),
+serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
+into fmi2Fatal)."""
 import pickle
 import traceback
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+
+from models.interface import Unit
+
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+
+
+def register_unit(slave, unit: Unit, getters=None):
+    """Register every variable of ``unit`` on ``slave``, in the declaration's order, each starting
+    at its start value. Outputs in ``getters`` (name -> callable) are computed when read (no
+    setter: nothing to restore); the others are attributes of the slave."""
+    getters = getters or {}
+    for v in unit.variables:
+        kind = _TYPES[v.type]
+        description = f"{v.description} [{v.unit}]" if v.unit not in ("", "–") else v.description
+        if v.causality == "parameter":
+            setattr(slave, v.name, v.start)
+            slave.register_variable(kind(v.name, causality=Fmi2Causality.parameter,
+                                         variability=Fmi2Variability.fixed, description=description))
+        elif v.causality == "input":
+            setattr(slave, v.name, v.start)
+            slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description))
+        else:
+            extra = {"variability": Fmi2Variability.discrete} if v.type in ("Integer", "Boolean") else {}
+            if v.name in getters:
+                extra["getter"] = getters[v.name]
+            else:
+                setattr(slave, v.name, v.start)
+            slave.register_variable(kind(v.name, causality=Fmi2Causality.output, initial=Fmi2Initial.exact,
+                                         description=description, **extra))
 
 
 class SlaveStateMixin:

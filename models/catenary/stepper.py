@@ -15,28 +15,82 @@ four DOFs of the element under the pantograph (recomputed only when the pantogra
 element). The unknowns λ and F then solve a small linear complementarity problem
 (:mod:`models.lcp`) whose matrix is the capacitance matrix BᵀZ bordered by the contact terms.
 
-:class:`ReferenceStepper` solves the same discrete equations by semi-smooth Newton iterations that
-refactorize the tangent matrix (scipy's SuperLU) at every iteration: slow, simple and independent,
-it is the check of the fast scheme.
+A step has two phases. :meth:`CatenaryStepper.predict` returns a :class:`StepPrediction` (the
+force-free solution at t_{n+1} and what the finishing call needs of the contact point); one
+finishing call then takes it: :meth:`~CatenaryStepper.solve_penalty` (contact solved with the
+pantograph head, the monolithic solver), :meth:`~CatenaryStepper.solve_force` (a given force, the
+co-simulation slave); :meth:`~CatenaryStepper.affine_response` reads the affine model of the wire
+height from a prediction without finishing the step. The refactorizing check of this scheme is
+:class:`models.catenary.reference.ReferenceStepper`.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas, lapack
-from scipy.sparse.linalg import splu
 
 from models.catenary.assembly import to_banded_upper
 from models.catenary.model import CatenaryModel
+from models.contact import contact_flexibility
 from models.integrators import GeneralizedAlpha
-from models.lcp import _gesv, solve_lcp
+from models.lcp import solve_lcp, solve_linear
 
 
 def _extension(vec: np.ndarray, dofs: np.ndarray, signs: np.ndarray) -> np.ndarray:
     """Σ signs·vec[dofs] per element (two gathers: faster than a sparse product here)."""
     return vec[..., dofs[:, 0]] * signs[:, 0] + vec[..., dofs[:, 1]] * signs[:, 1]
+
+
+@dataclass(frozen=True, slots=True)
+class StepPrediction:
+    """The first phase of a step to t_{n+1} (:meth:`CatenaryStepper.predict`), taken by one
+    finishing call: its ``x_free`` array becomes the new state in place.
+
+    position: pantograph position at t_{n+1}, m; x_free: DOF vector at t_{n+1} with no contact
+    force and the piecewise-linear elements in their state at t_n; shape, load_dofs, shape_kept:
+    Hermite values of the contact point on its element's four DOFs, and those of the unconstrained
+    DOFs; wire_static, wire_free: contact wire height at the contact point (m above its support
+    height) in the static state and in x_free; ng: N·K_eff⁻¹·Nᵀ at the contact point, m/N;
+    q: the complementarity offsets of the switching elements at zero contact force (q / w, N);
+    g4t, btg4: influence rows K_eff⁻¹ of the element's DOFs, and their extensions Bᵀ·K_eff⁻¹.
+    """
+
+    position: float
+    x_free: np.ndarray
+    shape: np.ndarray
+    load_dofs: np.ndarray
+    shape_kept: np.ndarray
+    wire_static: float
+    wire_free: float
+    ng: float
+    q: np.ndarray
+    g4t: np.ndarray
+    btg4: np.ndarray
+
+
+P = TypeVar("P")
+
+
+class Stepper(Protocol[P]):
+    """What the solvers need of a catenary stepper (the fast one and the reference one)."""
+
+    x: np.ndarray
+    lam: np.ndarray
+    contact_force: float
+    contact_wire_height: float
+    contact_wire_velocity: float
+
+    def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None: ...
+    def predict(self, position: float) -> P: ...
+    def solve_penalty(self, prediction: P, head_free: float, head_compliance: float, stiffness: float) -> float: ...
+    def solve_force(self, prediction: P, force: float) -> float: ...
+    def element_forces(self) -> np.ndarray: ...
+    def get_state(self) -> dict[str, Any]: ...
+    def restore(self, state: dict[str, Any]) -> None: ...
 
 
 class StepperBase:
@@ -182,10 +236,7 @@ class CatenaryStepper(StepperBase):
         self._unit_chol = np.asfortranarray(np.where(rows >= 0, chol / diag[np.maximum(rows, 0)], 0.0))
         self._inv_diag2 = 1.0 / diag ** 2
         # r_n = M·pm + C·pc + K·pk with (pm, pc, pk) linear in (x, v, a) and C = αM + βK
-        am, af = c.alpha_m, c.alpha_f
-        pm = np.array([(1 - am) * c.c0, (1 - am) * c.c1, (1 - am) * c.c2 - am])
-        pc = np.array([(1 - af) * c.d0, -((1 - af) * c.d1 + af), -(1 - af) * c.d2])
-        pk = np.array([-af, 0.0, 0.0])
+        pm, pc, pk = c.rhs_matrix()
         # rhs = [M K]·(coef·S): one small dense product, then one sparse product
         self._rhs_coef = np.stack([pm + self._alpha * pc, pk + self._beta * pc])
         self._mk = sp.hstack([model.M, model.K]).tocsr()
@@ -210,9 +261,17 @@ class CatenaryStepper(StepperBase):
         self._lcp = np.zeros((m + 1, m + 1), order="F")
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
         self._active = np.zeros(m + 1, dtype=bool)
-        self._element = -1
-        self._chunk: tuple[int, int] | None = None
         self._zero_m = np.zeros(m)
+        # influence columns of the contact-wire elements around the pantograph (_load_chunk), and
+        # those of the element under it (_enter_element)
+        self._chunk: tuple[int, int] | None = None
+        self._chunk_gt = np.zeros((0, n))
+        self._chunk_btg = np.zeros((m, 0))
+        self._col_of = np.zeros(0, dtype=np.int64)
+        self._element = -1
+        self._elem_g = np.zeros((4, n))
+        self._elem_btg = np.zeros((m, 4))
+        self._elem_etg = np.zeros((4, 4))
 
     def _ext_nl(self, vec: np.ndarray) -> np.ndarray:
         """Bᵀvec for the switching elements; ``vec`` of shape (n,) or (3, n)."""
@@ -264,7 +323,7 @@ class CatenaryStepper(StepperBase):
         """Influence columns K_eff⁻¹e_j of every contact-wire DOF of the elements
         [element, element + CHUNK), in one multi-right-hand-side solve."""
         n = self.model.n_dof
-        elem_dofs = self.model._element_dofs
+        elem_dofs = self.model.element_dofs
         lo, hi = element, min(element + self.CHUNK, elem_dofs.shape[0])
         cols = np.unique(elem_dofs[lo:hi])
         cols = cols[cols >= 0]
@@ -281,195 +340,106 @@ class CatenaryStepper(StepperBase):
         if self._chunk is None or not self._chunk[0] <= element < self._chunk[1]:
             self._load_chunk(element)
         cols = self._col_of[dofs]                      # dof -1 -> index n -> the zero row
-        self._g4t = self._chunk_gt[cols]
-        self._btg4 = self._chunk_btg[:, cols]
-        self._etg4 = np.where((dofs >= 0)[:, None], self._g4t[:, np.maximum(dofs, 0)].T, 0.0)
+        self._elem_g = g4t = self._chunk_gt[cols]
+        self._elem_btg = self._chunk_btg[:, cols]
+        self._elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
         self._element = element
 
     def _known_rhs(self) -> np.ndarray:
         return self._add_previous_loads(self._mk @ (self._rhs_coef @ self._state).ravel())
 
-    def predict(self, position: float) -> tuple[float, float]:
+    def predict(self, position: float) -> StepPrediction:
         """Start the step to t_{n+1}, when the pantograph is at ``position`` (m).
 
-        Returns (wire_free, compliance): the contact wire height at the contact point (m, above its
-        support height) if the contact force at t_{n+1} were zero and the piecewise-linear elements
-        kept their state, and its rise per newton of upward contact force (m/N)."""
-        self._x_free = self._solve(self._known_rhs())
+        The prediction's ``wire_free`` is the contact wire height at the contact point (m, above
+        its support height) if the contact force at t_{n+1} were zero and the piecewise-linear
+        elements kept their state; ``w·ng`` its rise per newton of upward contact force (m/N)."""
+        x_free = self._solve(self._known_rhs())
         dofs, n_shape, _, element = self.model.contact_point(position)
         if element != self._element:
             self._enter_element(element, dofs)
         keep = dofs >= 0
-        self._shape, self._dofs_next = n_shape, dofs
-        self._load_dofs_next, self._shape_kept = dofs[keep], n_shape[keep]
-        self._wire_static = z0 = self.model.static_height(position)[0]
-        self._wire_free = z0 + float(self._shape_kept @ self._x_free[self._load_dofs_next])
-        self._ng = float(n_shape @ self._etg4 @ n_shape)
+        load_dofs, shape_kept = dofs[keep], n_shape[keep]
+        z0 = self.model.static_height(position)[0]
         ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
-        self._q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
-                   + self._kappa_nl * self._ext_nl(self._x_free)) / self._kt
-        return self._wire_free, self.w * self._ng
+        q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
+             + self._kappa_nl * self._ext_nl(x_free)) / self._kt
+        return StepPrediction(position, x_free, n_shape, load_dofs, shape_kept, z0,
+                              z0 + float(shape_kept @ x_free[load_dofs]),
+                              float(n_shape @ self._elem_etg @ n_shape), q, self._elem_g, self._elem_btg)
 
-    def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
+    def solve_penalty(self, prediction: StepPrediction, head_free: float, head_compliance: float,
+                      stiffness: float) -> float:
         """Finish the step with the penalty contact solved implicitly against the pantograph head.
 
         ``head_free``: head height (m, same datum as the wire) at t_{n+1} with no contact force,
         ``head_compliance``: its drop per newton of contact force (m/N). Returns the force, N."""
+        p = prediction
         m = self.nonlinear.size
         w = self.w
-        btg = self._btg4 @ self._shape
+        btg = p.btg4 @ p.shape
         a_mat = self._lcp
         a_mat[:m, m] = btg
         a_mat[m, :m] = -btg
-        a_mat[m, m] = (1.0 / stiffness + head_compliance) / w + self._ng
-        q_c = -(head_free - self._wire_free) / w
+        a_mat[m, m] = contact_flexibility(head_compliance, stiffness) / w + p.ng
+        q_c = -(head_free - p.wire_free) / w
         if not self._active[:m].any():
             # usual case: every element in its loaded state; try contact on, then contact off
             force = max(0.0, -q_c / a_mat[m, m])
-            if m == 0 or np.all(self._q + btg * force >= -1e-12 * max(1.0, float(np.abs(self._q).max()))):
+            if m == 0 or np.all(p.q + btg * force >= -1e-12 * max(1.0, float(np.abs(p.q).max()))):
                 self._active[m] = force > 0.0
-                return self._complete(self._zero_m, force)
+                return self._complete(p, self._zero_m, force)
         q = np.empty(m + 1)
-        q[:m] = self._q
+        q[:m] = p.q
         q[m] = q_c
         z, self._active = solve_lcp(a_mat, q, self._active)
-        return self._complete(z[:m], float(z[m]))
+        return self._complete(p, z[:m], float(z[m]))
 
-    def affine_response(self, force_guess: float) -> tuple[float, float]:
+    def affine_response(self, prediction: StepPrediction, force_guess: float) -> tuple[float, float]:
         """The contact wire height at t_{n+1} as an affine function of the contact force there,
         z = z0 + c·F, linearized at ``force_guess`` (the slack state the droppers take under that
-        force is kept). Returns (z0, c) in m and m/N; call after :meth:`predict`."""
+        force is kept). Returns (z0, c) in m and m/N; leaves the prediction untaken."""
+        p = prediction
         m = self.nonlinear.size
-        btg = self._btg4 @ self._shape
-        q = self._q + btg * force_guess
+        btg = p.btg4 @ p.shape
+        q = p.q + btg * force_guess
         if not self._active[:m].any() and (m == 0 or q.min() >= -1e-12 * max(1.0, float(np.abs(q).max()))):
-            compliance = self.w * self._ng                   # every element stays in its loaded state
-            return self._wire_free, compliance
+            compliance = self.w * p.ng                   # every element stays in its loaded state
+            return p.wire_free, compliance
         z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         idx = np.flatnonzero(act)
-        slope = self._ng
-        height = self._wire_free + self.w * self._ng * force_guess
+        slope = p.ng
+        height = p.wire_free + self.w * p.ng * force_guess
         if idx.size:
             sub = self._lcp.take(idx, axis=0).take(idx, axis=1)
-            slope += float(btg[idx] @ _gesv(sub, btg[idx])[2])
+            slope += float(btg[idx] @ solve_linear(sub, btg[idx]))
             height -= self.w * float(btg[idx] @ z[idx])
         compliance = self.w * slope
         return height - compliance * force_guess, compliance
 
-    def solve_force(self, force: float) -> float:
+    def solve_force(self, prediction: StepPrediction, force: float) -> float:
         """Finish the step with a given upward contact force at t_{n+1} (N)."""
+        p = prediction
         m = self.nonlinear.size
-        q = self._q + (self._btg4 @ self._shape) * force
+        q = p.q + (p.btg4 @ p.shape) * force
         z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         self._active[:m] = act
-        return self._complete(z, float(force))
+        return self._complete(p, z, float(force))
 
-    def _complete(self, lam_nl: np.ndarray, force: float) -> float:
+    def _complete(self, p: StepPrediction, lam_nl: np.ndarray, force: float) -> float:
         w = self.w
-        x_new = self._x_free
+        x_new = p.x_free
         active = np.flatnonzero(lam_nl)
         if active.size:
             x_new -= w * (self._z[:, active] @ lam_nl[active])
         if force:
-            x_new += (w * force) * (self._shape @ self._g4t)
+            x_new += (w * force) * (p.shape @ p.g4t)
         if active.size or self.lam.any():
             lam = np.zeros(self.bl.n)
             lam[self.nonlinear] = lam_nl
         else:
             lam = self.lam
-        self._finish(x_new, lam, force, self._load_dofs_next, self._shape_kept * force)
-        self.contact_wire_height = self._wire_static + float(self._shape_kept @ x_new[self._load_dofs_next])
-        self.contact_wire_velocity = float(self._shape_kept @ self.v[self._load_dofs_next])
+        self._finish(x_new, lam, force, p.load_dofs, p.shape_kept * force)
+        self.contact_wire_height = p.wire_static + float(p.shape_kept @ x_new[p.load_dofs])
+        self.contact_wire_velocity = float(p.shape_kept @ self.v[p.load_dofs])
         return force
-
-
-class ReferenceStepper(StepperBase):
-    """Semi-smooth Newton with a refactorized tangent at every iteration (see the module docstring)."""
-
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha,
-                 tol: float = 1e-12, max_iter: int = 50):
-        super().__init__(model, dt, scheme)
-        c = self.coef
-        self._k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsc()
-        self.tol, self.max_iter = tol, max_iter
-
-    def predict(self, position: float) -> tuple[float, float]:
-        self._rhs = self._known_rhs()
-        self._position = position
-        return float("nan"), float("nan")
-
-    def _iterate(self, contact_law) -> tuple[np.ndarray, np.ndarray, float]:
-        return newton_piecewise(self.model, self._k_eff, self._rhs, self.kappa, self._force_offset(),
-                                self.w, self._position, contact_law, self.tol, self.max_iter)
-
-    def solve_penalty(self, head_free: float, head_compliance: float, stiffness: float) -> float:
-        x, lam, force = self._iterate(penalty_law(head_free, head_compliance, stiffness))
-        self._complete(x, lam, force)
-        return force
-
-    def solve_force(self, force: float) -> float:
-        x, lam, _ = self._iterate(lambda z: (force, 0.0))
-        self._complete(x, lam, force)
-        return force
-
-    def _complete(self, x: np.ndarray, lam: np.ndarray, force: float) -> None:
-        dofs, values = self.model.load_vector(self._position, force)
-        self._finish(x, lam, force, dofs, values)
-        self.contact_wire_height = self.wire_height(self._position)
-        self.contact_wire_velocity = self.model.wire_displacement(self.v, self._position)[0]
-
-
-def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray, kappa: np.ndarray,
-                     offset: np.ndarray, w: float, position: float, contact_law,
-                     tol: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
-    """Semi-smooth Newton on R(x) = A x − r + w B λ(x) − w Nᵀ F(x), refactorizing at every iteration.
-
-    F_lin = offset + κ Bᵀx; λ = (1 − r)·max(0, −F_lin); ``contact_law(z_wire)`` returns the contact
-    force at the wire height z_wire (m above the support height, at ``position``) and its derivative.
-    Returns (x, λ, F).
-    """
-    bl = model.bilinear
-    b = bl.matrix(model.n_dof)
-    dofs, n_shape, _, _ = model.contact_point(position)
-    keep = dofs >= 0
-    nvec = sp.csr_matrix((n_shape[keep], (np.zeros(keep.sum(), dtype=int), dofs[keep])), shape=(1, model.n_dof))
-    z0 = model.static_height(position)[0]
-    matrix = sp.csc_matrix(matrix)
-    x = splu(matrix).solve(rhs)
-    scale = max(1.0, float(np.abs(rhs).max()), float(np.abs(offset).max()) if offset.size else 1.0)
-    for _ in range(max_iter):
-        f_lin = offset + kappa * (b.T @ x)
-        slack = f_lin < 0.0
-        lam = (1.0 - bl.ratio) * np.where(slack, -f_lin, 0.0)
-        force, dforce = contact_law(z0 + float((nvec @ x)[0]))
-        residual = matrix @ x - rhs + w * (b @ lam) - w * force * nvec.toarray()[0]
-        if np.abs(residual).max() <= tol * scale:
-            return x, lam, force
-        coeff = np.where(slack, -(1.0 - bl.ratio) * kappa, 0.0)
-        tangent = matrix + w * (b @ sp.diags(coeff) @ b.T) - (w * dforce) * (nvec.T @ nvec)
-        x = x - splu(sp.csc_matrix(tangent)).solve(residual)
-    raise RuntimeError("piecewise-linear Newton iterations did not converge")
-
-
-def static_equilibrium(model: CatenaryModel, position: float, head_free: float, head_compliance: float,
-                       stiffness: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Static equilibrium of the catenary pressed by a pantograph head at ``position``.
-
-    The head rests at ``head_free`` (m above the support height) without contact and drops by
-    ``head_compliance`` (m/N) per newton of contact force; penalty stiffness ``stiffness`` (N/m).
-    Returns (x, λ, F): displacements from the unloaded static shape, element corrections, force.
-    """
-    bl = model.bilinear
-    return newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
-                            1.0, position, penalty_law(head_free, head_compliance, stiffness))
-
-
-def penalty_law(head_free: float, head_compliance: float, stiffness: float):
-    """The penalty contact against a head that rests at ``head_free`` without contact and drops by
-    ``head_compliance`` per newton, as a function of the wire height: z_wire -> (F, dF/dz_wire)."""
-    k_eq = stiffness / (1.0 + stiffness * head_compliance)
-
-    def law(z_wire: float) -> tuple[float, float]:
-        gap = head_free - z_wire
-        return (k_eq * gap, -k_eq) if gap > 0 else (0.0, 0.0)
-    return law

@@ -1,0 +1,30 @@
+"""The errors the tools report (light: no heavy import), and which of them are the user's mistakes.
+
+A user mistake (bad option, bad parameter, missing file, unreachable cluster) is reported by the
+command line in one line with exit status 2; an FMU that refused a step or failed, with status 1.
+"""
+from __future__ import annotations
+
+from models.params import ParameterError
+
+
+class UsageError(Exception):
+    """A mistake of the user's in the command line: reported in one line, exit status 2."""
+
+
+class ClusterError(RuntimeError):
+    """The Dask cluster of a sweep could not be started or reached (a user mistake: status 2)."""
+
+
+class FmuError(RuntimeError):
+    """An FMI call failed; ``status`` is the FMI status, ``messages`` what the FMU logged."""
+
+    def __init__(self, message: str, status: int | None = None, messages: list[str] | None = None):
+        self.status = status
+        self.messages = messages or []
+        detail = "; ".join(self.messages[-3:])
+        super().__init__(f"{message}" + (f": {detail}" if detail else ""))
+
+
+#: errors that are the user's mistakes (exit status 2)
+USER_MISTAKES: tuple[type[BaseException], ...] = (UsageError, ParameterError, ClusterError, FileNotFoundError)

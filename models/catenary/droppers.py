@@ -1,0 +1,113 @@
+"""The dropper models, as small named factories behind one registry.
+
+Each factory takes the droppers of a line (:class:`DropperSite`) and returns what the model adds to
+the assembled catenary (:class:`DropperElements`): element matrices, lumped end masses and the
+stiffness of the tension-only axial element that every model shares (the piecewise-linear
+element of :mod:`models.catenary.model`, which carries the dropper's static and dynamic force):
+
+* ``rod`` (seed eq. 18): one axial bar with consistent mass, stiffness EA/L;
+* ``beam`` (seed eq. 17): one planar frame element from the contact-wire node to the messenger
+  node (bending and tension stiffness, consistent mass), which brings in the wires' horizontal DOFs;
+* ``spring`` (seed eq. 19): a spring of stiffness k_id with half the dropper mass at each end
+  (``spring_end_masses``) or massless.
+
+:data:`DROPPER_MODELS` is the one source of the model names: parameters, CLI choices, sweeps and
+the study take them from here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from models.catenary import elements as el
+from models.catenary.assembly import CONTACT, MESSENGER, DofMap
+
+Blocks = list[tuple[np.ndarray, np.ndarray]]
+"""(global DOFs (ne, k), element matrices (ne, k, k)) pairs."""
+
+
+@dataclass(frozen=True)
+class DropperSite:
+    """The droppers of a line as the factories see them.
+
+    EA (N), EI (N·m²), mass_per_length (kg/m), axial_stiffness (N/m or None), spring_stiffness
+    (k_id, N/m or None), spring_end_masses: the dropper parameters; length (m) and static_force (N)
+    per dropper from the shape finding; nodes: the station of each dropper; dofs: the DOF map."""
+
+    EA: float
+    EI: float
+    mass_per_length: float
+    axial_stiffness: float | None
+    spring_stiffness: float | None
+    spring_end_masses: bool
+    length: np.ndarray
+    static_force: np.ndarray
+    nodes: np.ndarray
+    dofs: DofMap
+
+    def vertical_dofs(self) -> np.ndarray:
+        """(nd, 2): the contact-wire and messenger vertical DOFs of each dropper."""
+        return np.stack([self.dofs.index(CONTACT, "w", self.nodes), self.dofs.index(MESSENGER, "w", self.nodes)],
+                        axis=1)
+
+    def structural_stiffness(self) -> np.ndarray:
+        """Axial stiffness of the dropper as a structure: ``axial_stiffness`` if given, else EA/L, N/m."""
+        if self.axial_stiffness:
+            return np.full(self.length.size, self.axial_stiffness)
+        return self.EA / self.length
+
+
+@dataclass(frozen=True)
+class DropperElements:
+    """What a dropper model adds: stiffness and mass blocks, a lumped mass at each end of every
+    dropper (kg) and the stiffness of the tension-only axial element (N/m)."""
+
+    axial_stiffness: np.ndarray
+    stiffness: Blocks = field(default_factory=list)
+    mass: Blocks = field(default_factory=list)
+    end_mass: np.ndarray | float = 0.0
+
+
+def rod(site: DropperSite) -> DropperElements:
+    return DropperElements(axial_stiffness=site.structural_stiffness(),
+                           mass=[(site.vertical_dofs(), el.bar_mass(site.length, site.mass_per_length))])
+
+
+#: frame element DOFs (a, t, θ) of each end from the global (u, w, θ): the dropper is vertical
+_FRAME_ROTATION = np.array([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def beam(site: DropperSite) -> DropperElements:
+    k_loc, m_loc = el.frame_matrices(site.length, 0.0, site.EI, site.static_force, site.mass_per_length)
+    t = np.zeros((6, 6))
+    t[:3, :3] = t[3:, 3:] = _FRAME_ROTATION
+    dm, nodes = site.dofs, site.nodes
+    dofs = np.stack([dm.index(CONTACT, c, nodes) for c in ("u", "w", "t")]
+                    + [dm.index(MESSENGER, c, nodes) for c in ("u", "w", "t")], axis=1)
+    return DropperElements(axial_stiffness=site.structural_stiffness(),
+                           stiffness=[(dofs, t.T @ k_loc @ t)], mass=[(dofs, t.T @ m_loc @ t)])
+
+
+def spring(site: DropperSite) -> DropperElements:
+    k = (np.full(site.length.size, site.spring_stiffness) if site.spring_stiffness is not None
+         else site.structural_stiffness())
+    end_mass = 0.5 * site.mass_per_length * site.length if site.spring_end_masses else 0.0
+    return DropperElements(axial_stiffness=k, end_mass=end_mass)
+
+
+@dataclass(frozen=True)
+class DropperModel:
+    """A registered dropper model: its factory, and whether it needs the wires' horizontal DOFs."""
+
+    name: str
+    build: Callable[[DropperSite], DropperElements]
+    axial_dofs: bool = False
+
+
+DROPPER_MODELS: dict[str, DropperModel] = {
+    "rod": DropperModel("rod", rod),
+    "beam": DropperModel("beam", beam, axial_dofs=True),
+    "spring": DropperModel("spring", spring),
+}

@@ -1,0 +1,192 @@
+"""What a run records, and the one result type of every solver.
+
+The catenary's side of a run (every dropper's force, the uplift and load at every support, the
+contact point) is recorded by :class:`CatenaryProbe` into a :class:`Recorder`: a structured numpy
+array with ``time`` first, as FMPy records results. The monolithic solver records at its output
+steps; the catenary co-simulation unit at every internal step (and writes the rows to
+``catenary_fields.npz``). Both end in a :class:`RunResult` of the same fields and shapes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.catenary.model import DROPPER, SUPPORT, CatenaryModel
+from models.catenary.stepper import StepperBase
+from models.presets import Preset
+
+
+class Recorder:
+    """Rows of a structured dtype, appended one at a time, growing as needed; ``truncate`` drops
+    the rows after a restored state."""
+
+    def __init__(self, dtype: np.dtype, capacity: int = 1024):
+        self._data = np.zeros(max(1, capacity), dtype=dtype)
+        self._n = 0
+
+    def append(self, row: tuple[Any, ...]) -> None:
+        if self._n == self._data.size:
+            self._data = np.concatenate([self._data, np.zeros_like(self._data)])
+        self._data[self._n] = row
+        self._n += 1
+
+    def truncate(self, n: int) -> None:
+        self._n = min(self._n, n)
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def rows(self) -> np.ndarray:
+        """The recorded rows (a view: copy it to keep it past further appends)."""
+        return self._data[:self._n]
+
+
+@dataclass(frozen=True)
+class LineLayout:
+    """Where the recorded droppers and supports are: dropper position (m), span and index in its
+    span (0-based), static force (N); interior support (registration point) positions (m)."""
+
+    dropper_x: np.ndarray
+    dropper_span: np.ndarray
+    dropper_index: np.ndarray
+    dropper_static_force: np.ndarray
+    support_x: np.ndarray
+
+    @classmethod
+    def of(cls, model: CatenaryModel) -> LineLayout:
+        st = model.stations
+        return cls(st.x[st.dropper], st.dropper_span.copy(), st.dropper_index.copy(),
+                   model.shape.dropper_force.copy(), st.x[st.support[1:-1]])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    @classmethod
+    def from_arrays(cls, data: dict[str, np.ndarray]) -> LineLayout:
+        return cls(**{k: np.asarray(data[k]) for k in cls.__dataclass_fields__})
+
+
+class CatenaryProbe:
+    """Records the catenary's side of a step: time (s), pantograph position (m), contact force (N),
+    contact wire height at the pantograph (m above its support height), the slack-dropper count,
+    every dropper's tension (N), the contact wire's rise at every interior registration point (m)
+    and every messenger support's load (N)."""
+
+    def __init__(self, model: CatenaryModel, capacity: int = 1024):
+        bl = model.bilinear
+        self.droppers = np.flatnonzero(bl.kind == DROPPER)
+        self.supports = np.flatnonzero(bl.kind == SUPPORT)
+        self.registration = model.registration_dofs()
+        self.layout = LineLayout.of(model)
+        nd, ns = self.droppers.size, self.supports.size
+        self.dtype = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force", "f8"), ("wire_height", "f8"),
+                               ("slack_droppers", "i4"), ("dropper_force", "f8", (nd,)),
+                               ("support_uplift", "f8", (ns,)), ("support_force", "f8", (ns,))])
+        self.recorder = Recorder(self.dtype, capacity)
+
+    def slack_droppers(self, stepper: StepperBase) -> int:
+        return int(np.count_nonzero(stepper.lam[self.droppers] > 0))
+
+    def record(self, stepper: StepperBase, time: float, position: float) -> None:
+        forces = stepper.element_forces()
+        self.recorder.append((time, position, stepper.contact_force, stepper.contact_wire_height,
+                              self.slack_droppers(stepper), forces[self.droppers],
+                              stepper.x[self.registration], forces[self.supports]))
+
+    def write(self, path: Path) -> Path:
+        """Write the rows and the layout to ``path`` (.npz), through a temporary file."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.stem}.tmp.npz")
+        rows = self.recorder.rows
+        np.savez_compressed(tmp, **{name: rows[name] for name in self.dtype.names or ()}, **self.layout.arrays())
+        tmp.replace(path)
+        return path
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """How a run was solved: ``solver`` (``monolithic`` or ``co-simulation``), internal time step
+    (s), and for a co-simulation its coupling, exchange period (s) and iterations."""
+
+    solver: str
+    time_step: float
+    n_steps: int
+    coupling: str | None = None
+    exchange_period: float | None = None
+    iterations: int | None = None
+
+    def inputs(self) -> dict[str, Any]:
+        """The solver's entries of summary.json's ``inputs`` block."""
+        out: dict[str, Any] = {"solver": self.solver}
+        if self.coupling is not None:
+            out.update(coupling=self.coupling, exchange_period_s=self.exchange_period, iterations=self.iterations)
+        return out
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Time series of one run, sampled at ``time`` (s), and what describes them; the same fields
+    and shapes whichever solver produced them.
+
+    position: pantograph position (m); contact_force (N); head_height and wire_height: pantograph head
+    and contact wire at the contact point, m above the contact wire's support height;
+    dropper_force: (nt, nd) tension of every dropper, N; support_uplift: (nt, ns) contact wire rise at
+    every interior registration point from its static position, m; support_force: (nt, ns) messenger
+    support loads, N; slack_droppers: number of slack droppers; layout: where the droppers and
+    supports are; wall_time: the run's wall time, s.
+    """
+
+    preset: Preset
+    time: np.ndarray
+    position: np.ndarray
+    contact_force: np.ndarray
+    head_height: np.ndarray
+    wire_height: np.ndarray
+    dropper_force: np.ndarray
+    support_uplift: np.ndarray
+    support_force: np.ndarray
+    slack_droppers: np.ndarray
+    layout: LineLayout
+    info: RunInfo
+    wall_time: float = 0.0
+
+    @classmethod
+    def assemble(cls, preset: Preset, *, head_height: np.ndarray, catenary_rows: np.ndarray, layout: LineLayout,
+                 info: RunInfo, wall_time: float, exchanged: dict[str, np.ndarray] | None = None) -> RunResult:
+        """The result from the catenary's rows and the head heights at the same times; ``exchanged``
+        replaces the rows' time, position, contact force and wire height (a co-simulation takes
+        them from its communication points)."""
+        rows = catenary_rows
+        ex = exchanged or {}
+
+        def col(name: str) -> np.ndarray:
+            return np.array(ex[name] if name in ex else rows[name])
+        return cls(preset=preset, time=col("time"), position=col("position"), contact_force=col("contact_force"),
+                   head_height=np.asarray(head_height, float), wire_height=col("wire_height"),
+                   dropper_force=np.array(rows["dropper_force"]), support_uplift=np.array(rows["support_uplift"]),
+                   support_force=np.array(rows["support_force"]), slack_droppers=np.array(rows["slack_droppers"]),
+                   layout=layout, info=info, wall_time=wall_time)
+
+    @property
+    def dropper_model(self) -> str:
+        return self.preset.simulation.dropper_model
+
+    @property
+    def simulated_time(self) -> float:
+        return float(self.time[-1] - self.time[0])
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Every series by its name in timeseries.npz (dropper spans and indices 1-based)."""
+        lay = self.layout
+        return dict(time=self.time, position=self.position, contact_force=self.contact_force,
+                    head_height=self.head_height, wire_height=self.wire_height,
+                    dropper_force=self.dropper_force, dropper_x=lay.dropper_x,
+                    dropper_span=lay.dropper_span + 1, dropper_index=lay.dropper_index + 1,
+                    dropper_static_force=lay.dropper_static_force, support_x=lay.support_x,
+                    support_uplift=self.support_uplift, support_force=self.support_force,
+                    slack_droppers=self.slack_droppers)

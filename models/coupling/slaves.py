@@ -1,0 +1,275 @@
+"""Co-simulation slaves: the catenary and the pantograph as separately stepped units.
+
+These are the FMUs' logic without any FMI code (``fmus/`` wraps them with pythonfmu; the master and
+the tests can also drive them directly). Both advance with a fixed internal step; an exchange period
+is a whole number of internal steps. What they exchange is declared in :mod:`models.interface`.
+
+Coupling through the contact (DESIGN.md). The catenary publishes, besides its contact-wire height
+and velocity at the pantograph, an affine model of that height at the end of the next step,
+``z = predicted_height + wire_compliance·F`` (from its factorized effective matrix, linearized at
+the last contact force, with the droppers' slack state at that force). With it the pantograph
+solves the penalty contact implicitly; the catenary then takes the resulting force. With one
+internal step per exchange this reproduces the monolithic step exactly, unless a dropper changes
+state between the two forces. ``wire_compliance = 0`` (or several internal steps per exchange)
+falls back to an explicit wire extrapolated from its height and velocity.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.catenary.model import CatenaryModel
+from models.catenary.stepper import CatenaryStepper, StepPrediction
+from models.contact import implicit_contact_force
+from models.coupling.record import CatenaryProbe
+from models.coupling.start import PantographStatics, StaticHead, static_equilibrium
+from models.integrators import GeneralizedAlpha
+from models.interface import BaseMotion, CatenaryInputs, HeadSignals, PantographInputs, WireSignals
+from models.pantograph.model import PantographModel, PantographStepper
+from models.pantograph.params import PantographParams
+from models.params import ParameterError
+from models.presets import Preset
+from models.timegrid import whole_multiple
+
+FIELDS_FILE = "catenary_fields.npz"
+#: largest jump of the position input from where the catenary's last step ended, m
+POSITION_TOLERANCE = 1e-6
+
+
+class SlaveError(ValueError):
+    """A bad parameter or input given to a slave (the FMU turns it into a logged error)."""
+
+
+def _substeps(step: float, dt: float) -> int:
+    try:
+        return whole_multiple("step size", step, dt, "the internal step")
+    except ParameterError as err:
+        raise SlaveError(str(err)) from None
+
+
+class CatenarySlave:
+    """The catenary as a co-simulation slave.
+
+    Inputs per step (:class:`~models.interface.CatenaryInputs`): pantograph position (m) and speed
+    along the line (m/s) at the start of the step, upward contact force (N, held over the step).
+    Outputs at the communication point (:class:`~models.interface.WireSignals`): contact wire height
+    and vertical velocity at the pantograph, the affine model of the next step's height; and
+    monitors: the slack-dropper count, the uplift at the nearest registration point and the forces
+    of the droppers of one monitored span. Every internal step is recorded for :meth:`write_fields`.
+    """
+
+    def __init__(self, preset: Preset, *, monitor_span: int = 3):
+        self.preset = preset
+        sim = preset.simulation
+        self.dt = sim.time_step
+        self.model = CatenaryModel(preset.catenary, sim.dropper_model)
+        self.stepper = CatenaryStepper(self.model, self.dt, GeneralizedAlpha.from_rho_inf(sim.rho_inf))
+        line = preset.catenary.line
+        if not 1 <= monitor_span <= line.n_spans:
+            raise SlaveError(f"monitor_span = {monitor_span}: must lie in [1, {line.n_spans}]")
+        self.probe = CatenaryProbe(self.model)
+        st = self.model.stations
+        self.monitored = np.flatnonzero(st.dropper_span == monitor_span - 1)
+        self._reg_x = self.probe.layout.support_x
+        self.step_index = 0
+        self.position = sim.start_position
+        self.speed = sim.speed
+        self.force = 0.0
+        #: the prediction of the next internal step made at the last communication point
+        self._next: StepPrediction | None = None
+        self.predicted_height = 0.0
+        self.wire_compliance = 0.0
+
+    # ---- life cycle -----------------------------------------------------------------------------
+    def initialize(self, *, position: float, speed: float, head: StaticHead | None) -> float:
+        """Start at rest in static equilibrium at ``position``: pressed by the pantograph ``head``,
+        or unloaded (None). Returns the static contact force (N)."""
+        self._check_position(position)
+        self.position, self.speed = float(position), float(speed)
+        x, lam, force = static_equilibrium(self.model, self.position, head)
+        self.stepper.set_static_state(x, lam, force, self.position)
+        self.force = force
+        self.step_index = 0
+        self.probe.recorder.truncate(0)
+        self.probe.record(self.stepper, 0.0, self.position)
+        self._prepare()
+        return force
+
+    def _check_position(self, position: float) -> None:
+        if not math.isfinite(position) or not 0.0 <= position <= self.model.length:
+            raise SlaveError(f"position = {position!r} m: outside the line [0, {self.model.length}] m")
+
+    def _prepare(self) -> None:
+        """Predict the next internal step (position advanced by one internal step)."""
+        nxt = self.position + self.speed * self.dt
+        if not 0.0 <= nxt <= self.model.length:
+            self.predicted_height, self.wire_compliance, self._next = self.wire_height, 0.0, None
+            return
+        self._next = self.stepper.predict(nxt)
+        self.predicted_height, self.wire_compliance = self.stepper.affine_response(self._next, self.force)
+
+    def do_step(self, step: float, inputs: CatenaryInputs) -> None:
+        """Advance by ``step`` (a whole number of internal steps)."""
+        k = _substeps(step, self.dt)
+        position, speed, contact_force = inputs.position, inputs.speed, inputs.contact_force
+        if not math.isfinite(contact_force) or not math.isfinite(speed):
+            raise SlaveError(f"contact_force = {contact_force!r} N, speed = {speed!r} m/s: must be finite")
+        self._check_position(position)
+        if abs(position - self.position) > POSITION_TOLERANCE:
+            raise SlaveError(f"position = {position!r} m: the catenary is at {self.position!r} m (it starts at the "
+                             "preset's simulation.start_position; the position input must follow on from it)")
+        end = position + speed * step
+        self._check_position(end)
+        for j in range(k):
+            xp = position + speed * (j + 1) * self.dt
+            prediction = self._next
+            if prediction is None or abs(prediction.position - xp) > 1e-9:
+                prediction = self.stepper.predict(xp)   # else the prediction of _prepare() is this step's
+            self._next = None
+            self.stepper.solve_force(prediction, float(contact_force))
+            self.step_index += 1
+            self.probe.record(self.stepper, self.step_index * self.dt, xp)
+        self.position, self.speed, self.force = end, float(speed), float(contact_force)
+        self._prepare()
+
+    # ---- outputs --------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        return self.step_index * self.dt
+
+    def outputs(self) -> WireSignals:
+        return WireSignals(self.wire_height, self.wire_velocity, self.predicted_height, self.wire_compliance)
+
+    @property
+    def wire_height(self) -> float:
+        """Contact wire height at the pantograph (m above its support height) at the current time."""
+        return self.stepper.contact_wire_height
+
+    @property
+    def wire_velocity(self) -> float:
+        return self.stepper.contact_wire_velocity
+
+    @property
+    def slack_droppers(self) -> int:
+        return self.probe.slack_droppers(self.stepper)
+
+    @property
+    def uplift_nearest_support(self) -> float:
+        if self._reg_x.size == 0:
+            return 0.0
+        i = int(np.argmin(np.abs(self._reg_x - self.position)))
+        return float(self.stepper.x[self.probe.registration[i]])
+
+    def monitored_dropper_forces(self) -> np.ndarray:
+        return self.stepper.element_forces()[self.probe.droppers][self.monitored]
+
+    # ---- state ----------------------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        return {"stepper": self.stepper.get_state(), "step_index": self.step_index,
+                "position": self.position, "speed": self.speed, "force": self.force,
+                "n_fields": len(self.probe.recorder),
+                "predicted_height": self.predicted_height, "wire_compliance": self.wire_compliance}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state saved by this instance. The recorded fields of earlier steps live in the
+        instance that recorded them, so a state from later than the current record is refused."""
+        if state["n_fields"] > len(self.probe.recorder):
+            raise SlaveError(f"cannot restore a state of step {state['step_index']}: this instance has recorded "
+                             f"only {len(self.probe.recorder)} steps")
+        self.stepper.restore(state["stepper"])
+        self.step_index = state["step_index"]
+        self.position, self.speed, self.force = state["position"], state["speed"], state["force"]
+        self.probe.recorder.truncate(state["n_fields"])
+        self.predicted_height, self.wire_compliance = state["predicted_height"], state["wire_compliance"]
+        self._next = None            # the prediction belongs to another state
+
+    def write_fields(self, folder: str | Path) -> Path:
+        """Write every internal step's record (:class:`~models.coupling.record.CatenaryProbe`) to
+        ``folder/catenary_fields.npz``; returns the path."""
+        return self.probe.write(Path(folder) / FIELDS_FILE)
+
+
+class PantographSlave:
+    """The pantograph as a co-simulation slave; the penalty contact is integrated here.
+
+    Inputs per step (:class:`~models.interface.PantographInputs`): contact wire height and velocity
+    at the communication point, the catenary's affine model of the next step's height (predicted
+    height, compliance; compliance 0 = explicit), car-roof displacement and velocity, train speed
+    (m/s). Outputs (:class:`~models.interface.HeadSignals`): contact force (N) and head height (m,
+    above the contact wire's support height). At its first step the pantograph starts in static
+    equilibrium against the wire height it is given.
+    """
+
+    def __init__(self, params: PantographParams, *, time_step: float, rho_inf: float = 0.9):
+        self.params = params
+        self.dt = time_step
+        self.model = PantographModel(params)
+        self.stepper = PantographStepper(self.model, time_step, GeneralizedAlpha.from_rho_inf(rho_inf))
+        self.started = False
+        self.force = 0.0
+        self.step_index = 0
+        self._load_key: tuple[float, float, float] | None = None
+        self._load_value = np.zeros(self.model.n)
+
+    def _load(self, speed: float, zb: float, vb: float) -> np.ndarray:
+        key = (speed, zb, vb)
+        if key != self._load_key:                      # constant speed, no roof motion: reuse
+            self._load_key, self._load_value = key, self.model.load(self.model.uplift(speed * 3.6), zb, vb)
+        return self._load_value
+
+    def static_head(self, speed: float, base: BaseMotion = BaseMotion(0.0, 0.0)) -> StaticHead:
+        """The head as the catenary's static start needs it, at train speed ``speed`` (m/s)."""
+        return PantographStatics.of(self.model, speed * 3.6, base.base_displacement, base.base_velocity).head
+
+    def start(self, *, wire_height: float, speed: float, base: BaseMotion = BaseMotion(0.0, 0.0)) -> None:
+        """Static equilibrium pressed against a wire at ``wire_height``."""
+        statics = PantographStatics.of(self.model, speed * 3.6, base.base_displacement, base.base_velocity)
+        force = statics.head.force(wire_height)
+        statics.start(self.stepper, force)
+        self._load(speed, base.base_displacement, base.base_velocity)
+        self.force = force
+        self.started = True
+
+    def do_step(self, step: float, inputs: PantographInputs) -> None:
+        k = _substeps(step, self.dt)
+        i = inputs
+        values = (i.wire_height, i.wire_velocity, i.predicted_height, i.wire_compliance, i.base_displacement,
+                  i.base_velocity, i.speed)
+        if not all(math.isfinite(v) for v in values):
+            raise SlaveError(f"inputs must be finite, got {inputs}")
+        if i.wire_compliance < 0:
+            raise SlaveError(f"wire_compliance = {i.wire_compliance!r} m/N: must be >= 0")
+        if not self.started:
+            self.start(wire_height=i.wire_height, speed=i.speed, base=BaseMotion(i.base_displacement, i.base_velocity))
+        implicit = i.wire_compliance > 0.0 and k == 1
+        k_n = self.params.contact_stiffness
+        force = self.force
+        for j in range(k):
+            load = self._load(i.speed, i.base_displacement + i.base_velocity * (j + 1) * self.dt, i.base_velocity)
+            head_free = self.stepper.predict(load)
+            if implicit:
+                wire_free, c_wire = i.predicted_height, i.wire_compliance
+            else:
+                wire_free, c_wire = i.wire_height + i.wire_velocity * (j + 1) * self.dt, 0.0
+            force = implicit_contact_force(head_free, wire_free, self.stepper.compliance, c_wire, k_n)
+            self.stepper.finish(force)
+            self.step_index += 1
+        self.force = force
+
+    def outputs(self) -> HeadSignals:
+        return HeadSignals(self.force, self.head_height)
+
+    @property
+    def head_height(self) -> float:
+        return float(self.stepper.q[0])
+
+    def get_state(self) -> dict[str, Any]:
+        return {"stepper": self.stepper.get_state(), "started": self.started, "force": self.force,
+                "step_index": self.step_index}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self.stepper.restore(state["stepper"])
+        self.started, self.force, self.step_index = state["started"], state["force"], state["step_index"]

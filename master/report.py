@@ -13,32 +13,12 @@ from typing import Any
 import numpy as np
 
 from master.analysis import CUTOFF_HZ, ResultsFolder, lowpass
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _table(headers: list[str], rows: list[list[Any]]) -> str:
-    def cell(v):
-        return f"{v:.2f}" if isinstance(v, float) else html.escape(str(v))
-    head = "".join(f"<th>{html.escape(h)}</th>" for h in headers)
-    body = "".join("<tr>" + "".join(f"<td>{cell(v)}</td>" for v in r) + "</tr>" for r in rows)
-    return f"<table><tr>{head}</tr>{body}</table>"
-
-
-STYLE = ("<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-         "table{border-collapse:collapse;margin:0.5em 0 1.5em}td,th{border:1px solid #bbb;padding:3px 8px;"
-         "text-align:right}th{background:#eee}img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}"
-         ".fail{color:#b00;font-weight:bold}.pass{color:#070}</style>")
+from master.html import page, pyplot, save_figure, table
 
 
 def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     """Draw the report's figures into ``out``; returns name -> PNG path."""
-    plt = _plt()
+    plt = pyplot()
     s, summ = res.series, res.summary
     out.mkdir(parents=True, exist_ok=True)
     t, x, f = s["time"], s["position"], s["contact_force"]
@@ -58,8 +38,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     ax.set(xlabel="pantograph position (m)", ylabel="contact force (N)",
            title="Contact force along the line (vertical lines: supports)")
     ax.legend(loc="upper right", fontsize=8)
-    paths["contact_force"] = out / "contact_force.png"
-    fig.tight_layout(); fig.savefig(paths["contact_force"], dpi=110); plt.close(fig)
+    paths["contact_force"] = save_figure(fig, out / "contact_force.png", dpi=110)
 
     sel = (x >= lo) & (x <= hi)
     seg = f[sel] - f[sel].mean()
@@ -73,8 +52,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0, label=f"span passing {speed / res.span_length:.2f} Hz")
     ax.set(xlabel="frequency (Hz)", ylabel="amplitude (N)", title="Spectrum of the contact force in the analysis section")
     ax.legend(fontsize=8)
-    paths["spectrum"] = out / "spectrum.png"
-    fig.tight_layout(); fig.savefig(paths["spectrum"], dpi=110); plt.close(fig)
+    paths["spectrum"] = save_figure(fig, out / "spectrum.png", dpi=110)
 
     sx, up = s["support_x"], s["support_uplift"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
@@ -85,8 +63,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
         axes[1].plot(t, 1000 * up[:, i], lw=0.9)
         axes[1].set(title=f"Uplift at the support at {sx[i]:.0f} m", xlabel="time (s)", ylabel="uplift (mm)")
     axes[0].set(title="Maximum uplift at each support", xlabel="support position (m)", ylabel="uplift (mm)")
-    paths["uplift"] = out / "uplift.png"
-    fig.tight_layout(); fig.savefig(paths["uplift"], dpi=110); plt.close(fig)
+    paths["uplift"] = save_figure(fig, out / "uplift.png", dpi=110)
 
     mine = np.flatnonzero(s["dropper_span"] == span)
     fig, ax = plt.subplots(figsize=(11, 4))
@@ -95,8 +72,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     ax.set(xlabel="time (s)", ylabel="dropper force (N)", title=f"Dropper forces in span {span}")
     if mine.size:
         ax.legend(fontsize=8, ncol=3)
-    paths["droppers"] = out / "droppers.png"
-    fig.tight_layout(); fig.savefig(paths["droppers"], dpi=110); plt.close(fig)
+    paths["droppers"] = save_figure(fig, out / "droppers.png", dpi=110)
     return paths
 
 
@@ -105,44 +81,41 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
     """Write ``folder/report.html`` (and its figures) for a results folder; returns the path."""
     res = ResultsFolder.load(folder)
     span = min(max(1, span), res.n_spans)
-    figs = figures(res, res.path / "figures", span)
+    figures(res, res.path / "figures", span)
     summ, inp = res.summary, res.summary["inputs"]
     cf = summ["contact_force"]
     lo, hi = summ["analysis_section_m"]
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title or res.path.name)}</title>{STYLE}</head><body>",
-             f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
-             f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, {html.escape(str(inp.get('dropper_model')))} droppers, "
-             f"{float(inp.get('speed_kmh', 0)):g} km/h, {summ['timing']['simulated_s']:.2f} s simulated "
-             f"({html.escape(str(inp.get('solver', '')))}), wall time {summ['timing']['wall_s']:.2f} s. "
-             f"Analysis section {lo:.0f}–{hi:.0f} m.</p>", extra_html,
+    parts = [f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
+             (f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, {html.escape(str(inp.get('dropper_model')))} droppers, "
+              f"{float(inp.get('speed_kmh', 0)):g} km/h, {summ['timing']['simulated_s']:.2f} s simulated "
+              f"({html.escape(str(inp.get('solver', '')))}), wall time {summ['timing']['wall_s']:.2f} s. "
+              f"Analysis section {lo:.0f}–{hi:.0f} m.</p>"), extra_html,
              "<h2>Contact force (0–20 Hz)</h2>",
-             _table(["mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)", "max (N)", "min (N)", "contact loss (%)"],
-                    [[cf["mean"], cf["std"], cf["stat_max"], cf["stat_min"], cf["max"], cf["min"], cf["loss_pct"]]]),
+             table(["mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)", "max (N)", "min (N)", "contact loss (%)"],
+                   [[cf["mean"], cf["std"], cf["stat_max"], cf["stat_min"], cf["max"], cf["min"], cf["loss_pct"]]]),
              "<img src='figures/contact_force.png' alt='contact force along the line'>",
              "<img src='figures/spectrum.png' alt='contact force spectrum'>",
              "<h2>Per span</h2>",
-             _table(["span", "mean (N)", "σ (N)", "max (N)", "min (N)"],
-                    [[d["span"], d["mean"], d["std"], d["max"], d["min"]] for d in summ["spans"]]),
+             table(["span", "mean (N)", "σ (N)", "max (N)", "min (N)"],
+                   [[d["span"], d["mean"], d["std"], d["max"], d["min"]] for d in summ["spans"]]),
              "<h2>Uplift at the supports</h2>",
              f"<p>Maximum within the analysis section: {1000 * summ['uplift_at_support_max']:.1f} mm.</p>",
              "<img src='figures/uplift.png' alt='uplift at supports'>",
              f"<h2>Droppers of span {span}</h2>",
              "<img src='figures/droppers.png' alt='dropper forces'>",
-             _table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)", "slack (s)"],
-                    [[d["span"], d["index"], d["x"], d["static_force"], d["mean"], d["max"], d["min"], d["range"],
-                      d["slack_time"]] for d in summ["droppers"] if d["span"] == span]),
-             "</body></html>"]
+             table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)", "slack (s)"],
+                   [[d["span"], d["index"], d["x"], d["static_force"], d["mean"], d["max"], d["min"], d["range"],
+                     d["slack_time"]] for d in summ["droppers"] if d["span"] == span])]
     path = res.path / "report.html"
-    path.write_text("\n".join(parts), encoding="utf-8")
+    path.write_text(page(title or res.path.name, parts), encoding="utf-8")
     return path
 
 
 def write_validation_report(out: Path, results: dict[int, dict[str, Any]]) -> Path:
     """``out/validation.html``: the EN 50318 table per speed with links to each run's report."""
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>EN 50318 validation</title>{STYLE}</head><body>",
-             "<h1>EN 50318:2002 reference model — validation</h1>",
-             "<p>Contact force filtered to 0–20 Hz over the analysis section; ranges of EN 50318:2002 Annex A as "
-             "reproduced in the public literature. The reference parameters are not tuned to pass.</p>"]
+    parts = ["<h1>EN 50318:2002 reference model — validation</h1>",
+             ("<p>Contact force filtered to 0–20 Hz over the analysis section; ranges of EN 50318:2002 Annex A as "
+              "reproduced in the public literature. The reference parameters are not tuned to pass.</p>")]
     for speed, item in results.items():
         rows = item["rows"]
         ok = all(r["pass"] for r in rows)
@@ -154,7 +127,6 @@ def write_validation_report(out: Path, results: dict[int, dict[str, Any]]) -> Pa
         parts.append(f"<table><tr><th>quantity</th><th>value</th><th>range</th><th>result</th></tr>{body}</table>")
         parts.append(f"<p><a href='{speed}/report.html'>full report of the {speed} km/h run</a></p>")
         parts.append(f"<img src='{speed}/figures/contact_force.png' alt='contact force at {speed} km/h'>")
-    parts.append("</body></html>")
     path = Path(out) / "validation.html"
-    path.write_text("\n".join(parts), encoding="utf-8")
+    path.write_text(page("EN 50318 validation", parts), encoding="utf-8")
     return path

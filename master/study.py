@@ -472,8 +472,8 @@ def _window(run: Run, spans: tuple[int, int] = (SPAN - 1, SPAN + 2)) -> np.ndarr
 
 
 def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict[str, Path]:
-    from master.report import _plt
-    plt = _plt()
+    from master.html import pyplot
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     v0 = cfg.reference_speed
     speeds = list(cfg.speeds)
@@ -624,7 +624,8 @@ def draw_figures(cfg: StudyConfig, runs, res: dict[str, Any], out: Path) -> dict
 # --- report ------------------------------------------------------------------------------------------
 
 def write_study_report(cfg: StudyConfig, res: dict[str, Any], figs: dict[str, Path], out: Path) -> Path:
-    from master.report import STYLE, _table
+    from master.html import STYLE
+    from master.html import table as _table
     v0 = cfg.reference_speed
     speeds = [str(v) for v in cfg.speeds]
     rel_img = {k: p.relative_to(out).as_posix() for k, p in figs.items()}

@@ -389,10 +389,9 @@ def cmd_study(args: argparse.Namespace) -> int:
         raise UsageError(f"--wohler-exponent {args.wohler_exponent}: must be > 0")
     from models.presets import load_preset
     load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
-    cfg = study.StudyConfig(preset=args.preset,
-                            speeds=tuple(_numbers("speeds", args.speeds) or study.SPEEDS),
-                            k_id=tuple(_numbers("kid", args.kid) or study.K_ID),
-                            duration=args.duration, exponent=args.wohler_exponent)
+    cfg = study.StudyConfig.create(preset=args.preset, speeds=_numbers("speeds", args.speeds) or study.SPEEDS,
+                                   k_id=_numbers("kid", args.kid) or study.K_ID,
+                                   duration=args.duration, exponent=args.wohler_exponent)
     try:
         report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
                                        _sweep_progress(args.quiet))
@@ -401,9 +400,9 @@ def cmd_study(args: argparse.Namespace) -> int:
         return 1
     if not args.quiet:
         for row in comp:
-            print(f"{row['verdict']:8s} {row['topic']}: paper {row['paper']}; ours {row['ours']}")
-    count = {v: sum(1 for r in comp if r["verdict"] == v) for v in ("agrees", "DIFFERS", study.NOT_TESTED)}
-    print(f"of {len(comp)} findings of the paper's: {count['agrees']} agree, {count['DIFFERS']} differ, "
+            print(f"{row.verdict:8s} {row.topic}: paper {row.paper}; ours {row.ours}")
+    count = {v: sum(1 for r in comp if r.verdict == v) for v in (study.AGREES, study.DIFFERS, study.NOT_TESTED)}
+    print(f"of {len(comp)} findings of the paper's: {count[study.AGREES]} agree, {count[study.DIFFERS]} differ, "
           f"{count[study.NOT_TESTED]} not tested; report: {report}")
     return 0
 

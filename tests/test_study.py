@@ -3,6 +3,8 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import FrozenInstanceError, replace
+from html import escape
 from pathlib import Path
 
 import numpy as np
@@ -57,10 +59,12 @@ def test_study_writes_report_and_comparison(short_study):
     # 300 and 350 km/h only: the speed trend of Fig. 11 needs 250 and 400 km/h
     assert verdicts["spring vs rod at droppers 3 and 4 (Fig. 11)"] == "not tested"
     assert set(verdicts.values()) <= {"agrees", "DIFFERS", "not tested"}
+    # the report's summary line names every finding that differs, or says that none does
     differing = [t for t, v in verdicts.items() if v == "DIFFERS"]
-    if differing:
-        summary_line = html[html.index("findings differ from the paper's"):].split("</p>")[0]
-        assert all(t in summary_line for t in differing)
+    summary_line = html.split("<h2>Our findings beside the paper's</h2>", 1)[1].split("</p>")[0].strip()
+    assert summary_line == (f"<p class='fail'>{len(differing)} of {len(rows)} findings differ from the paper's: "
+                            + "; ".join(escape(t) for t in differing) + "." if differing
+                            else "<p class='pass'>No finding differs from the paper's.")
     # speeds sorted; 8 runs: 2 speeds x 3 models + 2 stiffnesses (2100 kN/m is the preset's own)
     assert data["config"]["speeds_kmh"] == [300.0, 350.0]
     assert len(list((out / "runs" / "cases").iterdir())) == 8
@@ -109,29 +113,54 @@ def test_study_numbers_follow_from_the_runs(short_study):
 def _fake_results(speeds, kids, spring_pct, spring_by_dropper=None):
     """A study result with the spring model off the rod by ``spring_pct`` % everywhere (or per
     dropper of span 3), and beam = rod."""
+    from master.study import (
+        SPAN,
+        ContactStats,
+        DropperFatigue,
+        DropperRod,
+        DropperStats,
+        PositionFatigue,
+        StartTransient,
+        StudyResults,
+        StudySetup,
+    )
+
     def pair(pct):
-        return {"max_vs_rod_pct": pct, "mean_vs_rod_pct": pct, "raw_max_vs_rod_pct": pct}
+        return DropperStats(mean=100.0, max=150.0, min=50.0, raw_max=200.0, mean_vs_rod_pct=pct, max_vs_rod_pct=pct,
+                            raw_max_vs_rod_pct=pct)
     rod, beam = pair(0.0), pair(0.0)
     by_dropper = spring_by_dropper or {i: spring_pct for i in range(1, 6)}
-    contact = {"max_abs_diff_pct": 0.5}
-    return {
-        "config": {"duration_s": 8.0},
-        "contact_force": {str(v): {"rod": contact, "beam": contact, "spring": contact} for v in speeds},
-        "middle_dropper": {"rod": rod, "beam": beam, "spring": pair(by_dropper[3])},
-        "speed_droppers": {i: {str(v): {"rod": rod, "beam": beam, "spring": pair(spring_pct * v / 400.0)}
-                               for v in speeds} for i in ("3", "4")},
-        "k_id": {i: {f"{k:g}": pair(spring_pct * 1.5e6 / k) for k in kids} for i in ("2", "3")},
-        "span_droppers": {str(i): {"rod": rod, "beam": beam, "spring": pair(p)} for i, p in by_dropper.items()},
-        "cpu_time_s": {"rod": {str(v): 1.0 for v in speeds}, "beam": {str(v): 1.8 for v in speeds},
-                       "spring": {str(v): 1.0 for v in speeds}}}
+    # the largest of the contact force's relative differences: 0.5 %
+    contact = ContactStats(mean=120.0, std=30.0, max=200.0, min=40.0, loss_pct=0.0, mean_vs_rod_pct=0.5,
+                           std_vs_rod_pct=-0.25, max_vs_rod_pct=0.0)
+    speeds, kids = tuple(speeds), tuple(kids)
+    v0 = min(speeds, key=lambda v: abs(v - 350.0))
+    return StudyResults(
+        setup=StudySetup(preset="seed-350", speeds_kmh=speeds, k_id_N_per_m=kids, reference_speed_kmh=v0, span=SPAN,
+                         wohler_exponent=5.0, duration_s=8.0, span_length_m=45.0, start_position_m=0.0),
+        middle_dropper={"rod": rod, "beam": beam, "spring": pair(by_dropper[3])},
+        contact_force={v: {"rod": contact, "beam": contact, "spring": contact} for v in speeds},
+        span_droppers={(SPAN, i): {"rod": rod, "beam": beam, "spring": pair(p)} for i, p in by_dropper.items()},
+        span_dropper_rods={(SPAN, i): DropperRod(1.0 + i / 10, 8.0e5, 280.0) for i in by_dropper},
+        k_id={(SPAN, i): {k: pair(spring_pct * 1.5e6 / k) for k in kids} for i in (2, 3)},
+        speed_droppers={(SPAN, i): {v: {"rod": rod, "beam": beam, "spring": pair(spring_pct * v / 400.0)}
+                                    for v in speeds} for i in (3, 4)},
+        cpu_time_s={"rod": {v: 1.0 for v in speeds}, "beam": {v: 1.8 for v in speeds},
+                    "spring": {v: 1.0 for v in speeds}},
+        fatigue={v: {m: {(SPAN, i): DropperFatigue(SPAN, i, 90.0 + 9 * i, 12.0, 80.0, 3.0e9, 75.0, (10.0, 2.0))
+                         for i in by_dropper} for m in ("rod", "beam", "spring")} for v in speeds},
+        fatigue_spectrum_edges_N=(0.0, 10.0, 20.0),
+        fatigue_by_position={v: PositionFatigue({m: {i: 75.0 for i in by_dropper} for m in ("rod", "beam", "spring")},
+                                                from_m=90.0, to_m=200.0) for v in speeds},
+        start_transient=StartTransient(90.0, 76.0, 75.0))
 
 
 def test_verdicts_follow_the_numbers():
-    from master.study import StudyConfig, compare_with_paper
-    cfg = StudyConfig(speeds=(250.0, 300.0, 350.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
+    from master.study import DropperStats, StudyConfig, compare_with_paper
+    cfg = StudyConfig.create(speeds=(250.0, 300.0, 350.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
 
-    def verdicts(res):
-        return {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(cfg, res)}
+    def verdicts(res, config=cfg):
+        return {r.topic.split(" (")[0]: r.verdict for r in compare_with_paper(config, res)}
     # models that never differ: every finding about the spring model's error is refused
     none = verdicts(_fake_results(cfg.speeds, cfg.k_id, 0.0))
     for topic in ("validation dropper, spring", "spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3",
@@ -148,24 +177,73 @@ def test_verdicts_follow_the_numbers():
     assert paper["five droppers of span 3"] == "agrees"
     assert paper["spring stiffness, dropper 2"] == "DIFFERS"
     # a configuration without the speeds or stiffnesses a finding needs: not tested, never agrees
-    short = StudyConfig(speeds=(350.0,), k_id=(2.5e6,))
-    rows = {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(short, _fake_results((350.0,), (2.5e6,), 9.7))}
+    short = StudyConfig.create(speeds=(350.0,), k_id=(2.5e6,))
+    rows = verdicts(_fake_results((350.0,), (2.5e6,), 9.7), short)
     for topic in ("spring vs rod at droppers 3 and 4", "spring stiffness, dropper 3", "spring stiffness, dropper 2",
                   "contact force, three models", "beam vs rod at droppers 3 and 4"):
         assert rows[topic] == "not tested", topic
     # without 350 km/h, the paper's single-speed findings are not judged at another speed
-    ends = StudyConfig(speeds=(250.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
-    rows = {r["topic"].split(" (")[0]: r["verdict"]
-            for r in compare_with_paper(ends, _fake_results(ends.speeds, ends.k_id, 9.7))}
+    ends = StudyConfig.create(speeds=(250.0, 400.0), k_id=(1.5e6, 2.1e6, 3.0e6))
+    rows = verdicts(_fake_results(ends.speeds, ends.k_id, 9.7), ends)
     for topic in ("validation dropper, beam vs rod", "validation dropper, spring", "five droppers of span 3",
                   "spring stiffness, dropper 3"):
         assert rows[topic] == "not tested", topic
     assert rows["spring vs rod at droppers 3 and 4"] in ("agrees", "DIFFERS")
     # an undefined number is not a disagreement
     res = _fake_results(cfg.speeds, cfg.k_id, 9.7)
-    res["middle_dropper"]["spring"] = {k: float("nan") for k in res["middle_dropper"]["spring"]}
-    assert {r["topic"].split(" (")[0]: r["verdict"] for r in compare_with_paper(cfg, res)}[
-        "validation dropper, spring"] == "not tested"
+    nan = DropperStats(*[float("nan")] * 7)
+    res = replace(res, middle_dropper={**res.middle_dropper, "spring": nan})
+    assert verdicts(res)["validation dropper, spring"] == "not tested"
+    # the rows as study.json and the command line have them
+    row = compare_with_paper(cfg, res)[0]
+    assert list(row.to_json()) == ["topic", "paper", "ours", "verdict", "criterion"]
+    assert row.to_json()["verdict"] == row.verdict == "agrees"
+
+
+def test_results_to_json_keys():
+    """The typed records are keyed by numbers; study.json's keys are the strings it always had."""
+    speeds, kids = (250.0, 350.0), (1.5e6, 2.1e6, 3.0e6)
+    res = _fake_results(speeds, kids, 9.7)
+    assert list(res.contact_force) == [250.0, 350.0] and list(res.k_id[(3, 3)]) == [1.5e6, 2.1e6, 3.0e6]
+    data = json.loads(json.dumps(res.to_json()))
+    assert list(data) == ["config", "middle_dropper", "contact_force", "span_droppers", "span_dropper_rods", "k_id",
+                          "speed_droppers", "cpu_time_s", "fatigue", "fatigue_spectrum_edges_N",
+                          "fatigue_by_position", "start_transient"]
+    assert data["config"]["speeds_kmh"] == [250.0, 350.0] and data["config"]["k_id_N_per_m"] == [1.5e6, 2.1e6, 3.0e6]
+    assert list(data["contact_force"]) == ["250.0", "350.0"]
+    assert list(data["contact_force"]["250.0"]["spring"]) == ["mean", "std", "max", "min", "loss_pct", "vs_rod_pct",
+                                                              "max_abs_diff_pct"]
+    assert data["contact_force"]["250.0"]["spring"]["max_abs_diff_pct"] == 0.5
+    assert list(data["k_id"]) == ["2", "3"] and list(data["k_id"]["3"]) == ["1.5e+06", "2.1e+06", "3e+06"]
+    assert data["k_id"]["3"]["2.1e+06"]["max_vs_rod_pct"] == res.k_id[(3, 3)][2.1e6].max_vs_rod_pct
+    assert list(data["span_droppers"]) == ["1", "2", "3", "4", "5"] == list(data["span_dropper_rods"])
+    assert list(data["speed_droppers"]) == ["3", "4"] and list(data["speed_droppers"]["4"]) == ["250.0", "350.0"]
+    assert list(data["cpu_time_s"]["beam"]) == ["250.0", "350.0"]
+    assert list(data["fatigue"]) == ["250.0", "350.0"]
+    assert [(d["span"], d["index"]) for d in data["fatigue"]["350.0"]["rod"]] == [(3, i) for i in range(1, 6)]
+    assert list(data["fatigue"]["350.0"]["rod"][0]) == ["span", "index", "x", "cycles", "max_range", "damage",
+                                                        "equivalent_range", "spectrum"]
+    assert list(data["fatigue_by_position"]["250.0"]) == ["rod", "beam", "spring", "from_m", "to_m"]
+    assert list(data["fatigue_by_position"]["250.0"]["rod"]) == ["1", "2", "3", "4", "5"]
+    # and back: the keys name the same numbers
+    assert [float(k) for k in data["contact_force"]] == list(speeds)
+    assert [float(k) for k in data["k_id"]["2"]] == list(kids)
+
+
+def test_study_config_sorts_only_through_create():
+    from master.study import StudyConfig
+    from models.params import ParameterError
+    cfg = StudyConfig.create(speeds=[350, 300, 350.0], k_id=(3e6, 1.5e6))
+    assert cfg.speeds == (300.0, 350.0) and cfg.k_id == (1.5e6, 3.0e6)
+    assert all(isinstance(v, float) for v in cfg.speeds)
+    assert cfg == StudyConfig(speeds=(300.0, 350.0), k_id=(1.5e6, 3.0e6))
+    with pytest.raises(FrozenInstanceError):
+        cfg.speeds = (250.0,)
+    for bad in ({"speeds": (350.0, 300.0)}, {"k_id": (2.1e6, 2.1e6)}, {"speeds": ()}, {"k_id": (1.0e6, 1.0000001e6)}):
+        with pytest.raises(ParameterError):
+            StudyConfig(**bad)
+    with pytest.raises(ParameterError):
+        StudyConfig.create(k_id=())
 
 
 def test_study_user_mistakes():

@@ -1,0 +1,116 @@
+"""The study's constants, its configuration and the cases it runs."""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from master import fatigue
+from master.sweep import Case
+from models.params import ParameterError
+
+Model = Literal["rod", "beam", "spring"]
+MODELS: tuple[Model, ...] = ("rod", "beam", "spring")
+SPEEDS = (250.0, 300.0, 350.0, 400.0)
+K_NAME = "catenary.droppers.spring_stiffness"
+#: spring stiffnesses of the k_id study, N/m (the paper's Figure 8 spans about 1000–3000 kN/m)
+K_ID = (1.0e6, 1.5e6, 2.1e6, 2.5e6, 3.0e6)
+SPAN = 3                     # the paper's measured span; its droppers are numbered 1–5 from the left
+MIDDLE = 3                   # the validation dropper: the middle one of span 3
+#: droppers passed less than this many spans before the run ends miss part of their free vibration
+#: after the passage (their cycles are cut short): position-in-span statistics leave them out
+TAIL_SPANS = 2
+#: width of the force-range bins of the load spectra, N
+SPECTRUM_BIN = 10.0
+#: cycles of smaller range are left out of the spectra and the damage (noise), N
+MIN_RANGE = 1.0
+#: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
+PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 1452.0, ("beam", 300.0): 2538.0,
+             ("rod", 350.0): 1444.0, ("beam", 350.0): 2545.0, ("rod", 400.0): 1467.0, ("beam", 400.0): 2724.0}
+
+#: a case of the study: (dropper model, speed in km/h, k_id in N/m or None for the preset's)
+CaseKey = tuple[Model, float, "float | None"]
+
+
+class StudyError(RuntimeError):
+    """The study could not be completed (e.g. some cases failed)."""
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """What the study runs. ``speeds`` and ``k_id`` are sorted and without repeats: make one with
+    :meth:`create` from values in any order."""
+
+    preset: str = "seed-350"
+    speeds: tuple[float, ...] = SPEEDS
+    k_id: tuple[float, ...] = K_ID
+    duration: float | None = None           # None: the preset's
+    exponent: float = fatigue.DEFAULT_EXPONENT
+
+    @classmethod
+    def create(cls, preset: str = "seed-350", speeds: Iterable[float] = SPEEDS, k_id: Iterable[float] = K_ID,
+               duration: float | None = None, exponent: float = fatigue.DEFAULT_EXPONENT) -> StudyConfig:
+        """A configuration with ``speeds`` and ``k_id`` as floats, sorted, repeats dropped."""
+        return cls(preset, tuple(sorted({float(v) for v in speeds})), tuple(sorted({float(k) for k in k_id})),
+                   duration, exponent)
+
+    def __post_init__(self) -> None:
+        for name, values in (("speeds", self.speeds), ("k_id", self.k_id)):
+            if not values:
+                raise ParameterError(name, [], "needs at least one value")
+            if list(values) != sorted(set(values)):
+                raise ParameterError(name, list(values), "must be sorted and without repeats "
+                                     "(StudyConfig.create sorts them)")
+            labels = [f"{v:g}" for v in values]     # how the report and study.json name them
+            if len(set(labels)) != len(labels):
+                raise ParameterError(name, list(values), "values must differ in their first six digits")
+
+    def check(self) -> None:
+        """Raise ParameterError unless every case is valid and runs far enough for span 3's
+        droppers to be passed and to respond (half a span beyond the span's end)."""
+        from master.sweep import check_case
+        for case in dict.fromkeys(self.cases().values()):
+            try:
+                preset = case.resolve()
+            except ParameterError:
+                check_case(case)                   # the same error, naming the case
+                raise
+            line, sim = preset.catenary.line, preset.simulation
+            need = (SPAN + 0.5) * line.span_length
+            end = sim.start_position + sim.speed * preset.duration
+            if len(line.dropper_positions) < 4:
+                raise ParameterError("catenary.line.dropper_positions", list(line.dropper_positions),
+                                     "the study needs at least four droppers per span (the paper's line has five)")
+            if line.n_spans < SPAN + 1 or sim.start_position >= (SPAN - 1) * line.span_length:
+                raise ParameterError("preset", self.preset, f"the study needs the pantograph to run through span {SPAN} "
+                                     "and the one after it, from the start of span 1 or 2")
+            if end < need:
+                raise ParameterError("duration", preset.duration,
+                                     f"at {sim.speed_kmh:g} km/h the pantograph stops at {end:.0f} m; the study needs "
+                                     f"it to reach {need:.0f} m (half a span past span {SPAN})")
+            check_case(case)
+
+    @property
+    def reference_speed(self) -> float:
+        """The speed of the paper's single-speed figures (350 km/h, or the closest one given)."""
+        return min(self.speeds, key=lambda v: abs(v - 350.0))
+
+    def cases(self) -> dict[CaseKey, Case]:
+        """(model, speed, k_id or None for the preset's) -> case."""
+        common: dict[str, Any] = {} if self.duration is None else {"simulation.duration": self.duration}
+        out: dict[CaseKey, Case] = {}
+        for model in MODELS:
+            for v in self.speeds:
+                out[(model, v, None)] = Case.make(self.preset, {**common, "simulation.dropper_model": model,
+                                                                "simulation.speed_kmh": float(v)})
+        from models.presets import load_preset
+        preset_k = load_preset(self.preset).catenary.droppers.spring_stiffness
+        for k in self.k_id:
+            if preset_k is not None and math.isclose(k, preset_k, rel_tol=1e-12):   # the preset's own value
+                out[("spring", self.reference_speed, k)] = out[("spring", self.reference_speed, None)]
+                continue
+            out[("spring", self.reference_speed, k)] = Case.make(self.preset, {
+                **common, "simulation.dropper_model": "spring", "simulation.speed_kmh": self.reference_speed,
+                K_NAME: float(k)})
+        return out

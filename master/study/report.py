@@ -1,0 +1,184 @@
+"""The study's HTML report, ``OUT/report.html``."""
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from master.html import page, table
+from master.study.config import MODELS, PAPER_CPU, SPAN, SPECTRUM_BIN, TAIL_SPANS, StudyConfig
+from master.study.results import StudyResults, maxabs
+from master.study.verdicts import AGREES, DIFFERS, NOT_TESTED, Verdict
+
+
+def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence[Verdict],
+                       figs: Mapping[str, Path], out: Path) -> Path:
+    """Write ``out/report.html``; ``figs`` are the figures (name -> PNG path, inside ``out``)."""
+    v0 = cfg.reference_speed
+    speeds = cfg.speeds
+    rel_img = {k: p.relative_to(out).as_posix() for k, p in figs.items()}
+
+    def img(k: str, alt: str) -> str:
+        return f"<img src='{rel_img[k]}' alt='{html.escape(alt)}'>"
+
+    differs = [r for r in comparison if r.verdict == DIFFERS]
+    untested = [r for r in comparison if r.verdict == NOT_TESTED]
+    cmp_rows = "".join(
+        f"<tr><td style='text-align:left'>{html.escape(r.topic)}</td><td style='text-align:left'>{html.escape(r.paper)}</td>"
+        f"<td style='text-align:left'>{html.escape(r.ours)}</td>"
+        f"<td class='{'pass' if r.verdict == AGREES else 'fail' if r.verdict == DIFFERS else ''}'>{r.verdict}</td>"
+        f"<td style='text-align:left'>{html.escape(r.criterion)}</td></tr>" for r in comparison)
+    setup = res.setup
+    cpu = res.cpu_time_s
+    parts = ["<h1>Dropper models: the seed paper's study, reproduced</h1>",
+             (f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {setup.duration_s:g} s simulated per case, speeds "
+              f"{', '.join(f'{v:g}' for v in speeds)} km/h, spring stiffness k_id "
+              f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h. Dropper loads are compared after a "
+              "0–20 Hz low-pass; relative differences are to the rod model, of the mean or of the maximum load over the "
+              "run. The paper compares with measurements we do not have; where it does, we compare with our rod "
+              "model.</p>"),
+             "<h2>Our findings beside the paper's</h2>",
+             (f"<p class='fail'>{len(differs)} of {len(comparison)} findings differ from the paper's: "
+              + "; ".join(html.escape(r.topic) for r in differs) + ".</p>") if differs
+             else "<p class='pass'>No finding differs from the paper's.</p>",
+             (f"<p>{len(untested)} not tested in this configuration: "
+              + "; ".join(html.escape(r.topic) for r in untested) + ".</p>") if untested else "",
+             (f"<p>Like the paper's, these comparisons are made at span {SPAN}, "
+              f"{(SPAN - 1) * setup.span_length_m:.0f}–{SPAN * setup.span_length_m:.0f} m along the "
+              f"line; the pantograph starts at {setup.start_position_m:g} m (the fatigue section measures "
+              "what the start of the run adds).</p>"),
+             ("<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
+              f"{cmp_rows}</table>"), _why_paragraph(res),
+             "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
+             img("fig5_dropper_statistics", "fig 5"),
+             table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)", "raw max (N)",
+                    "raw max vs rod (%)"],
+                   [[m, d.mean, d.max, d.min, d.mean_vs_rod_pct, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+                    for m, d in res.middle_dropper.items()]),
+             "<h2>Contact force (Fig. 6)</h2>", img("fig6_contact_force", "fig 6"),
+             table(["speed (km/h)", "model", "mean (N)", "σ (N)", "max (N)", "min (N)", "loss (%)",
+                    "mean vs rod (%)", "σ vs rod (%)", "max vs rod (%)"],
+                   [[v, m, c.mean, c.std, c.max, c.min, c.loss_pct, c.mean_vs_rod_pct, c.std_vs_rod_pct,
+                     c.max_vs_rod_pct] for v in speeds for m, c in res.contact_force[v].items()]),
+             f"<h2>The droppers of span {SPAN} (Fig. 7)</h2>", img("fig7_span_droppers", "fig 7"),
+             table(["dropper", "model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)",
+                    "raw max (N)", "raw max vs rod (%)"],
+                   [[i, m, d.mean, d.max, d.min, d.mean_vs_rod_pct, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+                    for (_, i), row in res.span_droppers.items() for m, d in row.items()]),
+             "<p>The rods' own axial stiffness EA/L, beside the spring model's k_id:</p>",
+             table(["dropper", "length (m)", "rod EA/L (kN/m)"],
+                   [[i, r.length_m, r.axial_stiffness_N_per_m / 1e3] for (_, i), r in res.span_dropper_rods.items()]),
+             "<h2>Spring stiffness k_id (Fig. 8)</h2>", _kid_paragraph(res), img("fig8_spring_stiffness", "fig 8"),
+             table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
+                   [[i, k / 1e3, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+                    for (_, i), per_k in res.k_id.items() for k, d in per_k.items()]),
+             "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"), img("fig10_dropper4_speeds", "fig 10"),
+             img("fig11_speed_differences", "fig 11"),
+             table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
+                   [[i, v, m, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+                    for (_, i), per_v in res.speed_droppers.items() for v, row in per_v.items() for m, d in row.items()]),
+             "<h2>CPU time (Table 1)</h2>",
+             ("<p>Ours: CPU time of the simulation (model build, static start and FMU co-simulation, not writing "
+              "the results), in the worker thread that ran it; cases run side by side, one per worker. The paper's: "
+              "MATLAB ode15s, 8 s simulated.</p>"),
+             table(["speed (km/h)", "rod, ours (s)", "beam, ours (s)", "spring, ours (s)", "beam/rod, ours",
+                    "rod, paper (s)", "beam, paper (s)", "beam/rod, paper"],
+                   [[v, cpu["rod"][v], cpu["beam"][v], cpu["spring"][v], cpu["beam"][v] / cpu["rod"][v],
+                     PAPER_CPU.get(("rod", v), float("nan")), PAPER_CPU.get(("beam", v), float("nan")),
+                     PAPER_CPU.get(("beam", v), float("nan")) / PAPER_CPU.get(("rod", v), float("nan"))]
+                    for v in speeds]),
+             "<h2>Dropper fatigue</h2>",
+             (f"<p>Rainflow cycles (ASTM E1049-85) of every dropper's 0–20 Hz force inside the analysis section; "
+              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, damage-equivalent "
+              "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>"),
+             img("fatigue", "fatigue"), _fatigue_table(res, speeds),
+             _transient_paragraph(res),
+             _fatigue_by_position_table(res, speeds) if _has_position_data(res) else "",
+             (f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at {v0:g} km/h; "
+              "the spectrum of every dropper in the analysis section, each model and speed, is in study.json "
+              "(<code>fatigue</code>, bins <code>fatigue_spectrum_edges_N</code>):</p>"),
+             img("fatigue_spectra", "load spectra")]
+    path = out / "report.html"
+    path.write_text(page("Dropper model study", parts), encoding="utf-8")
+    return path
+
+
+def _transient_paragraph(res: StudyResults) -> str:
+    st = res.start_transient
+    v0 = res.setup.reference_speed_kmh
+    pos = res.fatigue_by_position[v0]
+    if not math.isfinite(st.rest_equivalent_range_N) or not math.isfinite(st.first_span_equivalent_range_N):
+        return (f"<p>The runs are too short for averages by position in the span (droppers passed at least "
+                f"{TAIL_SPANS} spans before the end of the run, beyond the section's first span).</p>")
+    ratio = st.first_span_equivalent_range_N / st.rest_equivalent_range_N
+    return (f"<p>At {v0:g} km/h (rod), the droppers of the section's first span (from {st.first_span_from_m:.0f} m, "
+            f"nearest the start of the run) have a mean ΔF_eq of {st.first_span_equivalent_range_N:.0f} N, against "
+            f"{st.rest_equivalent_range_N:.0f} N further on ({ratio:.2f} times): "
+            + ("the start of the run adds a transient there. " if ratio > 1.1 else
+               "the start of the run adds little. " if ratio > 0.9 else "those droppers see smaller cycles. ")
+            + f"Droppers passed within {TAIL_SPANS} spans of the end of the run miss part of their free vibration "
+            f"(right-hand figure). By position in the span, averaged over {pos.from_m:.0f}–{pos.to_m:.0f} m:</p>")
+
+
+def _why_paragraph(res: StudyResults) -> str:
+    """What separates the models in our results, worded from this study's numbers."""
+    filt, raw = [], []
+    rows = [row for per_v in res.speed_droppers.values() for row in per_v.values()]
+    rows += list(res.span_droppers.values())
+    for row in rows:
+        for m in ("beam", "spring"):
+            filt.append(abs(row[m].max_vs_rod_pct))
+            raw.append(abs(row[m].raw_max_vs_rod_pct))
+    f_max, r_max = maxabs(filt), maxabs(raw)
+    freq = min(d.axial_frequency_hz for d in res.span_dropper_rods.values())
+    same = f_max <= 3.0
+    text = (f"<p><b>Reading the verdicts.</b> In the 0–20 Hz band the three dropper models give dropper loads within "
+            f"{f_max:.1f} % of each other's maximum at every dropper and speed compared"
+            + ("" if not same else ": below 20 Hz every model acts as the same tension-only link")
+            + f". The dropper's axial mode against its contact-wire clamp is near {freq:.0f} Hz for the rods of span {SPAN}"
+            + (" (an upper estimate), far above 20 Hz" if freq > 100.0 else " (an upper estimate)") + ". "
+            f"In the raw impact peaks after a dropper slackens the models differ by up to {r_max:.0f} %; in our model "
+            "those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on them. ")
+    if same and r_max > 3 * max(f_max, 1.0):
+        text += "The paper's larger differences may be of that raw kind. "
+    return text + ("The paper's own line parameters, spring damping and output filtering are not given, which also "
+                   "limits a one-to-one comparison.</p>")
+
+
+def _kid_paragraph(res: StudyResults) -> str:
+    rods = [d.axial_stiffness_N_per_m for d in res.span_dropper_rods.values()]
+    parts = []
+    for (_, i), per_k in res.k_id.items():
+        filt = [abs(d.max_vs_rod_pct) for d in per_k.values()]
+        raw = [abs(d.raw_max_vs_rod_pct) for d in per_k.values()]
+        parts.append(f"dropper {i}: 0–20 Hz maximum load within {max(filt):.1f} % of the rod's for every k_id run, "
+                     f"raw peaks within {max(raw):.0f} %")
+    ks = list(next(iter(res.k_id.values())))
+    return (f"<p>k_id from {min(ks) / 1e3:g} to {max(ks) / 1e3:g} kN/m: {'; '.join(parts)}. For scale, the rods of span "
+            f"{SPAN} have an axial stiffness EA/L of {min(rods) / 1e3:.0f}–{max(rods) / 1e3:.0f} kN/m.</p>")
+
+
+def _has_position_data(res: StudyResults) -> bool:
+    return any(math.isfinite(x) for pos in res.fatigue_by_position.values() for m in MODELS
+               for x in pos.equivalent_range[m].values())
+
+
+def _fatigue_by_position_table(res: StudyResults, speeds: Sequence[float]) -> str:
+    rows: list[list[object]] = []
+    for v in speeds:
+        per = res.fatigue_by_position[v].equivalent_range
+        for m in MODELS:
+            rows.append([v, m, *[per[m][i] for i in sorted(per[m])]])
+    n = len(res.fatigue_by_position[speeds[0]].equivalent_range["rod"])
+    return table(["speed (km/h)", "model", *[f"dropper {i} ΔF_eq (N)" for i in range(1, n + 1)]], rows)
+
+
+def _fatigue_table(res: StudyResults, speeds: Sequence[float]) -> str:
+    rows: list[list[object]] = []
+    for v in speeds:
+        for m, fat in res.fatigue[v].items():
+            top = sorted(fat.values(), key=lambda d: d.damage, reverse=True)[:3]
+            rows.append([v, m, *[f"span {d.span} d{d.index}: ΔF_eq {d.equivalent_range:.0f} N, "
+                                 f"{d.cycles:.0f} cycles" for d in top]])
+    return table(["speed (km/h)", "model", "most damaged", "second", "third"], rows)

@@ -109,7 +109,7 @@ class ResultsFolder:
     summary: dict[str, Any]
 
     @classmethod
-    def load(cls, path: str | Path) -> "ResultsFolder":
+    def load(cls, path: str | Path) -> ResultsFolder:
         path = Path(path)
         for name in ("timeseries.npz", "inputs.toml", "summary.json"):
             if not (path / name).is_file():

@@ -10,6 +10,7 @@ import logging
 import sys
 import time
 from pathlib import Path
+from typing import Any, NoReturn
 
 from master.errors import USER_MISTAKES, FmuError, UsageError
 
@@ -17,7 +18,7 @@ EXIT_USAGE = 2
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line instead of usage + message
+    def error(self, message: str) -> NoReturn:  # one line instead of usage + message
         raise UsageError(f"{self.prog}: {message}")
 
 
@@ -65,7 +66,7 @@ def _split_list(text: str) -> list[str]:
             items.append(cur)
             cur = ""
             continue
-        depth += ch in "[{" 
+        depth += ch in "[{"
         depth -= ch in "]}"
         cur += ch
     items.append(cur)
@@ -81,7 +82,7 @@ def _list_option(name: str, tokens: list[str] | None) -> list[object]:
 
 def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
     """The swept parameters (dotted name -> values) from --dropper, --speed and --set."""
-    values: dict[str, list[object]] = {}
+    values: dict[str, list[Any]] = {}
     if args.dropper:
         from models.catenary.droppers import DROPPER_MODELS
         models = _list_option("dropper", args.dropper)
@@ -90,7 +91,7 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
                 raise UsageError(f"--dropper {m!r}: choose from {', '.join(DROPPER_MODELS)}")
         values["simulation.dropper_model"] = models
     if args.speed:
-        values["simulation.speed_kmh"] = _numbers("speed", args.speed)
+        values["simulation.speed_kmh"] = _numbers("speed", args.speed) or []
     for item in args.set:
         name, sep, text = item.partition("=")
         name = name.strip()
@@ -134,12 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--section", type=_section, metavar="START:END",
                      help="analysis section in m (default: the line without two spans at each end, "
                           "cut to the travelled part)")
-    run.add_argument("--report", action="store_true", help="also write report.html with figures into the results folder")
+    run.add_argument("--report", action="store_true",
+                     help="also write report.html with figures into the results folder")
     run.add_argument("--quiet", action="store_true", help="print nothing but errors")
     val = sub.add_parser("validate", help="validate the model against a standard (en50318)")
     val.add_argument("standard", choices=("en50318",), help="the standard")
     val.add_argument("--monolithic", action="store_true", help="use the monolithic solver instead of the FMUs")
-    val.add_argument("--out", type=Path, default=Path("results") / "en50318", help="output folder (default: results/en50318)")
+    val.add_argument("--out", type=Path, default=Path("results") / "en50318",
+                     help="output folder (default: results/en50318)")
     val.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
     rep = sub.add_parser("report", help="write an HTML report with figures for a results folder")
     rep.add_argument("folder", type=Path, help="results folder written by run")
@@ -152,7 +155,8 @@ def build_parser() -> argparse.ArgumentParser:
                                       "per case and a summary table")
     sw.add_argument("--preset", nargs="+", action="extend", metavar="PRESET",
                     help="preset names or TOML files (default: seed-350)")
-    sw.add_argument("--dropper", nargs="+", action="extend", metavar="MODEL", help="dropper models, e.g. rod,beam,spring")
+    sw.add_argument("--dropper", nargs="+", action="extend", metavar="MODEL",
+                    help="dropper models, e.g. rod,beam,spring")
     sw.add_argument("--speed", nargs="+", action="extend", metavar="KMH", help="train speeds, km/h, e.g. 250,300,350")
     sw.add_argument("--set", action="append", default=[], metavar="NAME=V1,V2,...",
                     help="values of any preset parameter, e.g. catenary.droppers.spring_stiffness=1.5e6,2.1e6")
@@ -167,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("study", help="reproduce the seed paper's dropper-model study (sections 3-4) with an "
                                       "HTML report, dropper fatigue spectra included")
     st.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
-    st.add_argument("--speeds", nargs="+", action="extend", metavar="KMH", help="speeds, km/h (default: 250,300,350,400)")
+    st.add_argument("--speeds", nargs="+", action="extend", metavar="KMH",
+                    help="speeds, km/h (default: 250,300,350,400)")
     st.add_argument("--kid", nargs="+", action="extend", metavar="N_PER_M",
                     help="spring dropper stiffnesses of the k_id study, N/m (default: 1e6,1.5e6,2.1e6,2.5e6,3e6)")
     st.add_argument("--duration", type=float, help="simulated time per case, s (default: the preset's)")
@@ -254,12 +259,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     import json
+
     from master import en50318
     from master.report import write_report, write_validation_report
     from master.run import run_case
     from models.presets import load_preset
     options = _solver_options(args)
-    results = {}
+    results: dict[int, dict[str, Any]] = {}
     for speed in en50318.SPEEDS:
         preset = load_preset(en50318.PRESET).replace(**{"simulation.speed_kmh": float(speed)})
         folder = args.out / str(speed)
@@ -273,7 +279,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
         {"standard": "EN 50318:2002", "preset": en50318.PRESET, "passed": passed,
          "speeds": {str(k): v["rows"] for k, v in results.items()}}, indent=2) + "\n", encoding="utf-8")
     report = write_validation_report(args.out, results)
-    print(f"{'all quantities within their ranges' if passed else 'SOME QUANTITIES OUTSIDE THEIR RANGES'}; report: {report}")
+    verdict = "all quantities within their ranges" if passed else "SOME QUANTITIES OUTSIDE THEIR RANGES"
+    print(f"{verdict}; report: {report}")
     return 0 if passed else 1
 
 
@@ -368,7 +375,7 @@ def _numbers(name: str, tokens: list[str] | None) -> list[float] | None:
     for v in values:
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise UsageError(f"--{name} {v!r}: expected numbers > 0")
-    return [float(v) for v in values]
+    return [float(v) for v in values]  # type: ignore[arg-type]
 
 
 def cmd_study(args: argparse.Namespace) -> int:
@@ -411,7 +418,8 @@ def format_summary(summary: dict, out: Path) -> str:
     slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
     lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
              f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
-             + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)" if 'coupling' in inp else ")"),
+             + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)"
+                if 'coupling' in inp else ")"),
              f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
              f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
              f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",

@@ -18,8 +18,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Protocol, get_args
+from typing import Any, Literal, Protocol, get_args
 
 import numpy as np
 
@@ -27,8 +28,16 @@ from master.fmu import FmuInstance
 from models.coupling.record import Recorder
 from models.coupling.slaves import CatenarySlave, PantographSlave
 from models.coupling.start import StaticHead, static_head
-from models.interface import (CATENARY, PANTOGRAPH, BaseMotion, CatenaryInputs, HeadSignals, PantographInputs,
-                              WireSignals, record_names)
+from models.interface import (
+    CATENARY,
+    PANTOGRAPH,
+    BaseMotion,
+    CatenaryInputs,
+    HeadSignals,
+    PantographInputs,
+    WireSignals,
+    record_names,
+)
 from models.pantograph.model import PantographModel
 from models.params import ParameterError
 from models.presets import Preset

@@ -97,8 +97,7 @@ class FmuInstance:
         """``unzip_dir``: the FMU already extracted there (kept on close), e.g. once per worker
         process of a sweep; by default the FMU is extracted to a temporary folder removed on close."""
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.fmi2 import defaultCallbacks
+        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
         self.path = Path(path)
         self.md = read_model_description(str(self.path))
         self._own_dir = unzip_dir is None
@@ -121,7 +120,7 @@ class FmuInstance:
         self._instantiated = False
         self._terminated = False
 
-    def __enter__(self) -> "FmuInstance":
+    def __enter__(self) -> FmuInstance:
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         self._instantiated = True
         self._bind_fast_calls()
@@ -187,7 +186,7 @@ class FmuInstance:
         if lib is not None:
             from fmpy import freeLibrary
             freeLibrary(lib._handle)
-            self._pydll = None
+            del self._pydll
 
     def call(self, what: str, fn, *args):
         from fmpy.fmi1 import FMICallException

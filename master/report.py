@@ -49,8 +49,10 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     keep = freq <= 60.0
     ax.plot(freq[keep], amp[keep], lw=0.8)
     ax.axvline(CUTOFF_HZ, color="C3", ls="--", lw=0.8, label=f"{CUTOFF_HZ:g} Hz filter")
-    ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0, label=f"span passing {speed / res.span_length:.2f} Hz")
-    ax.set(xlabel="frequency (Hz)", ylabel="amplitude (N)", title="Spectrum of the contact force in the analysis section")
+    ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0,
+               label=f"span passing {speed / res.span_length:.2f} Hz")
+    ax.set(xlabel="frequency (Hz)", ylabel="amplitude (N)",
+           title="Spectrum of the contact force in the analysis section")
     ax.legend(fontsize=8)
     paths["spectrum"] = save_figure(fig, out / "spectrum.png", dpi=110)
 
@@ -68,7 +70,8 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     mine = np.flatnonzero(s["dropper_span"] == span)
     fig, ax = plt.subplots(figsize=(11, 4))
     for j in mine:
-        ax.plot(t, s["dropper_force"][:, j], lw=0.8, label=f"dropper {int(s['dropper_index'][j])} ({s['dropper_x'][j]:.1f} m)")
+        ax.plot(t, s["dropper_force"][:, j], lw=0.8,
+                label=f"dropper {int(s['dropper_index'][j])} ({s['dropper_x'][j]:.1f} m)")
     ax.set(xlabel="time (s)", ylabel="dropper force (N)", title=f"Dropper forces in span {span}")
     if mine.size:
         ax.legend(fontsize=8, ncol=3)
@@ -86,7 +89,8 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
     cf = summ["contact_force"]
     lo, hi = summ["analysis_section_m"]
     parts = [f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
-             (f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, {html.escape(str(inp.get('dropper_model')))} droppers, "
+             (f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, "
+              f"{html.escape(str(inp.get('dropper_model')))} droppers, "
               f"{float(inp.get('speed_kmh', 0)):g} km/h, {summ['timing']['simulated_s']:.2f} s simulated "
               f"({html.escape(str(inp.get('solver', '')))}), wall time {summ['timing']['wall_s']:.2f} s. "
               f"Analysis section {lo:.0f}–{hi:.0f} m.</p>"), extra_html,
@@ -103,7 +107,8 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
              "<img src='figures/uplift.png' alt='uplift at supports'>",
              f"<h2>Droppers of span {span}</h2>",
              "<img src='figures/droppers.png' alt='dropper forces'>",
-             table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)", "slack (s)"],
+             table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)",
+                    "slack (s)"],
                    [[d["span"], d["index"], d["x"], d["static_force"], d["mean"], d["max"], d["min"], d["range"],
                      d["slack_time"]] for d in summ["droppers"] if d["span"] == span])]
     path = res.path / "report.html"
@@ -119,10 +124,12 @@ def write_validation_report(out: Path, results: dict[int, dict[str, Any]]) -> Pa
     for speed, item in results.items():
         rows = item["rows"]
         ok = all(r["pass"] for r in rows)
-        parts.append(f"<h2>{speed} km/h — <span class='{'pass' if ok else 'fail'}'>{'all pass' if ok else 'FAILS'}</span></h2>")
+        parts.append(f"<h2>{speed} km/h — <span class='{'pass' if ok else 'fail'}'>"
+                     f"{'all pass' if ok else 'FAILS'}</span></h2>")
         body = "".join(
             f"<tr><td>{html.escape(r['label'])}</td><td>{r['value']:.2f} {html.escape(r['unit'])}</td>"
-            f"<td>{r['low']:g} – {r['high']:g}</td><td class='{'pass' if r['pass'] else 'fail'}'>{'pass' if r['pass'] else 'FAIL'}</td></tr>"
+            f"<td>{r['low']:g} – {r['high']:g}</td>"
+            f"<td class='{'pass' if r['pass'] else 'fail'}'>{'pass' if r['pass'] else 'FAIL'}</td></tr>"
             for r in rows)
         parts.append(f"<table><tr><th>quantity</th><th>value</th><th>range</th><th>result</th></tr>{body}</table>")
         parts.append(f"<p><a href='{speed}/report.html'>full report of the {speed} km/h run</a></p>")

@@ -66,7 +66,7 @@ def write_results(result: RunResult, out: Path, *, section: tuple[float, float] 
                         "wire_height_m"])
             w.writerows(np.column_stack([result.time, result.position, result.contact_force, filtered,
                                          result.head_height, result.wire_height]).tolist())
-        np.savez_compressed(tmp / "timeseries.npz", **result.series())
+        np.savez_compressed(tmp / "timeseries.npz", **result.series())  # type: ignore[arg-type]
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
             out.rename(old / out.name)

@@ -63,7 +63,8 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
              'version="1.0" name="pantocat">',
              '  <ssd:System name="pantocat">', '    <ssd:Elements>']
     for comp, fmu in SOURCES.items():
-        lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" type="application/x-fmu-sharedlibrary">')
+        lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" '
+                     'type="application/x-fmu-sharedlibrary">')
         lines.append("        <ssd:Connectors>")
         for name, kind in connectors(UNITS[comp]):
             lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
@@ -78,7 +79,8 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
     lines.append("    </ssd:Elements>")
     lines.append("    <ssd:Connections>")
     for a, av, b, bv in CONNECTIONS:
-        lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" endElement="{b}" endConnector="{bv}"/>')
+        lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" '
+                     f'endElement="{b}" endConnector="{bv}"/>')
     lines.append("    </ssd:Connections>")
     lines.append("  </ssd:System>")
     lines.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{preset.duration!r}"/>')

@@ -13,7 +13,7 @@ stepper). The fast catenary stepper solves it as the bordered row of its complem
 """
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 ContactLaw = Callable[[float], tuple[float, float]]
 """Wire height z (m) -> (contact force F in N, dF/dz in N/m)."""

@@ -44,7 +44,7 @@ class GeneralizedAlpha:
     gamma: float
 
     @classmethod
-    def from_rho_inf(cls, rho_inf: float) -> "GeneralizedAlpha":
+    def from_rho_inf(cls, rho_inf: float) -> GeneralizedAlpha:
         """Chung–Hulbert parameters for the spectral radius ρ∞ ∈ [0, 1] at infinite frequency."""
         if not 0.0 <= rho_inf <= 1.0:
             raise ValueError(f"rho_inf = {rho_inf!r}: must lie in [0, 1]")
@@ -54,11 +54,11 @@ class GeneralizedAlpha:
         return cls(am, af, 0.25 * (1 - am + af) ** 2, gamma)
 
     @classmethod
-    def newmark(cls, beta: float = 0.25, gamma: float = 0.5) -> "GeneralizedAlpha":
+    def newmark(cls, beta: float = 0.25, gamma: float = 0.5) -> GeneralizedAlpha:
         """Plain Newmark (αm = αf = 0); the default is the average-acceleration rule."""
         return cls(0.0, 0.0, beta, gamma)
 
-    def coefficients(self, dt: float) -> "StepCoefficients":
+    def coefficients(self, dt: float) -> StepCoefficients:
         return StepCoefficients(self, dt)
 
 

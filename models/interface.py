@@ -22,7 +22,7 @@ VariableType = Literal["Real", "Integer", "Boolean", "String"]
 
 def _signal(unit: str, description: str) -> float:
     """A record field of an exchanged Real signal (unit and meaning in the metadata)."""
-    return field(metadata={"unit": unit, "description": description})  # type: ignore[no-any-return]
+    return field(metadata={"unit": unit, "description": description})
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,7 +148,8 @@ N_MONITORED = 9
 OVERRIDES = ("`name = value` TOML lines changing the preset by dotted name, e.g. "
              "`simulation.dropper_model = \"beam\"` (unknown names are refused)")
 
-CATENARY = Unit("catenary", "PantocatCatenary", "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
+CATENARY = Unit("catenary", "PantocatCatenary",
+                "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
     _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset", "seed-350"),
     _parameter("overrides", "String", "–", OVERRIDES, ""),
     _parameter("static_start", "Boolean", "–",

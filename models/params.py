@@ -10,7 +10,8 @@ import dataclasses
 import math
 import types
 import typing
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 
 class ParameterError(ValueError):
@@ -25,7 +26,7 @@ class ParameterError(ValueError):
         self.reason = reason
         super().__init__(f"{field} = {value!r}: {reason}")
 
-    def within(self, prefix: str) -> "ParameterError":
+    def within(self, prefix: str) -> ParameterError:
         """The same error with ``prefix.`` put before the field name."""
         return ParameterError(f"{prefix}.{self.field}" if self.field else prefix, self.value, self.reason)
 
@@ -65,7 +66,7 @@ def _convert(tp: Any, value: Any, name: str) -> Any:
             return None
         inner = [a for a in args if a is not type(None)]
         return _convert(inner[0], value, name)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ParameterError(name, value, "must be a table")
         return from_mapping(tp, value, name)
@@ -118,7 +119,7 @@ def from_mapping(cls: type, data: Mapping[str, Any], prefix: str = "") -> Any:
     try:
         return cls(**kwargs)
     except ParameterError as err:
-        raise err.within(prefix) if prefix else err
+        raise (err.within(prefix) if prefix else err) from None
 
 
 def to_mapping(record: Any) -> dict[str, Any]:

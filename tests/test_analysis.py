@@ -10,8 +10,15 @@ import numpy as np
 import pytest
 
 from master import en50318
-from master.analysis import (ResultsFolder, analyze, contact_statistics, default_section,
-                             dropper_statistics, lowpass, span_statistics)
+from master.analysis import (
+    ResultsFolder,
+    analyze,
+    contact_statistics,
+    default_section,
+    dropper_statistics,
+    lowpass,
+    span_statistics,
+)
 from models.presets import load_preset
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -54,6 +54,7 @@ def test_unit_diagonal_solve_matches_lapack():
     """The stepper's one-vector solve (unit-diagonal form of the banded factor) against LAPACK's
     dpbtrs and the assembled matrix, for a rod and a beam model."""
     from scipy.linalg import lapack
+
     from models.coupling.monolithic import MonolithicSolver
     from models.presets import load_preset
     rng = np.random.default_rng(3)

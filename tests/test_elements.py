@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from models.catenary.assembly import assemble_vector
 from models.catenary.elements import (
     bar_mass,
     bar_stiffness,
@@ -23,7 +24,6 @@ from models.catenary.elements import (
     frame_matrices,
     hermite,
 )
-from models.catenary.assembly import assemble_vector
 
 LENGTH = np.array([0.25, 1.0, 3.0, 8.5])  # m
 EI = np.array([195.0, 1.0e3, 50.0, 2.0e4])  # N m^2

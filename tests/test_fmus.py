@@ -1,6 +1,7 @@
 """The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
 save/restore, several instances, refused inputs, and the coupled co-simulation against the
 monolithic solver."""
+import dataclasses
 import subprocess
 import sys
 import textwrap
@@ -10,12 +11,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-import dataclasses
-
 from master.cosim import CouplingOptions, FmuCatenary, FmuPantograph, Vehicle, cosimulate, fmu_parameters
 from master.fmu import FmuError, FmuInstance, build_fmus
-from models.catenary.reference import newton_piecewise
 from models.catenary.model import CatenaryModel
+from models.catenary.reference import newton_piecewise
 from models.coupling.monolithic import MonolithicSolver
 from models.interface import BaseMotion, CatenaryInputs, PantographInputs
 from models.pantograph.model import PantographModel
@@ -49,8 +48,8 @@ def test_outputs_declare_no_direct_feedthrough(fmus):
 
 
 def test_catenary_fmu_settles_on_the_static_solution(fmus, tmp_path):
-    """A constant upward force at a fixed point, near-critical mass damping of the slowest modes: the wire settles where the core's
-    static solver puts it (droppers slackening included)."""
+    """A constant upward force at a fixed point, near-critical mass damping of the slowest modes: the
+    wire settles where the core's static solver puts it (droppers slackening included)."""
     preset = short_line()
     position, force = 100.0, 400.0
     path = _preset_file(tmp_path, preset)

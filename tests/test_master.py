@@ -124,6 +124,7 @@ def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
+
     from master.ssp import export_ssp
     preset = short_line(**CASE)
     toml = tmp_path / "case.toml"

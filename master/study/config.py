@@ -83,7 +83,8 @@ class StudyConfig:
                 raise ParameterError("catenary.line.dropper_positions", list(line.dropper_positions),
                                      "the study needs at least four droppers per span (the paper's line has five)")
             if line.n_spans < SPAN + 1 or sim.start_position >= (SPAN - 1) * line.span_length:
-                raise ParameterError("preset", self.preset, f"the study needs the pantograph to run through span {SPAN} "
+                raise ParameterError("preset", self.preset,
+                                     f"the study needs the pantograph to run through span {SPAN} "
                                      "and the one after it, from the start of span 1 or 2")
             if end < need:
                 raise ParameterError("duration", preset.duration,

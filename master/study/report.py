@@ -25,7 +25,8 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
     differs = [r for r in comparison if r.verdict == DIFFERS]
     untested = [r for r in comparison if r.verdict == NOT_TESTED]
     cmp_rows = "".join(
-        f"<tr><td style='text-align:left'>{html.escape(r.topic)}</td><td style='text-align:left'>{html.escape(r.paper)}</td>"
+        f"<tr><td style='text-align:left'>{html.escape(r.topic)}</td>"
+        f"<td style='text-align:left'>{html.escape(r.paper)}</td>"
         f"<td style='text-align:left'>{html.escape(r.ours)}</td>"
         f"<td class='{'pass' if r.verdict == AGREES else 'fail' if r.verdict == DIFFERS else ''}'>{r.verdict}</td>"
         f"<td style='text-align:left'>{html.escape(r.criterion)}</td></tr>" for r in comparison)
@@ -34,10 +35,10 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
     parts = ["<h1>Dropper models: the seed paper's study, reproduced</h1>",
              (f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {setup.duration_s:g} s simulated per case, speeds "
               f"{', '.join(f'{v:g}' for v in speeds)} km/h, spring stiffness k_id "
-              f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h. Dropper loads are compared after a "
-              "0–20 Hz low-pass; relative differences are to the rod model, of the mean or of the maximum load over the "
-              "run. The paper compares with measurements we do not have; where it does, we compare with our rod "
-              "model.</p>"),
+              f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h. Dropper loads are compared "
+              "after a 0–20 Hz low-pass; relative differences are to the rod model, of the mean or of the maximum "
+              "load over the run. The paper compares with measurements we do not have; where it does, we compare "
+              "with our rod model.</p>"),
              "<h2>Our findings beside the paper's</h2>",
              (f"<p class='fail'>{len(differs)} of {len(comparison)} findings differ from the paper's: "
               + "; ".join(html.escape(r.topic) for r in differs) + ".</p>") if differs
@@ -73,11 +74,14 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
              table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
                    [[i, k / 1e3, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
                     for (_, i), per_k in res.k_id.items() for k, d in per_k.items()]),
-             "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"), img("fig10_dropper4_speeds", "fig 10"),
+             "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"),
+             img("fig10_dropper4_speeds", "fig 10"),
              img("fig11_speed_differences", "fig 11"),
-             table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
+             table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)", "raw max (N)",
+                    "raw max vs rod (%)"],
                    [[i, v, m, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
-                    for (_, i), per_v in res.speed_droppers.items() for v, row in per_v.items() for m, d in row.items()]),
+                    for (_, i), per_v in res.speed_droppers.items() for v, row in per_v.items()
+                    for m, d in row.items()]),
              "<h2>CPU time (Table 1)</h2>",
              ("<p>Ours: CPU time of the simulation (model build, static start and FMU co-simulation, not writing "
               "the results), in the worker thread that ran it; cases run side by side, one per worker. The paper's: "
@@ -90,12 +94,14 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
                     for v in speeds]),
              "<h2>Dropper fatigue</h2>",
              (f"<p>Rainflow cycles (ASTM E1049-85) of every dropper's 0–20 Hz force inside the analysis section; "
-              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, damage-equivalent "
-              "range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most damaging cycles:</p>"),
+              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, "
+              "damage-equivalent range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most "
+              "damaging cycles:</p>"),
              img("fatigue", "fatigue"), _fatigue_table(res, speeds),
              _transient_paragraph(res),
              _fatigue_by_position_table(res, speeds) if _has_position_data(res) else "",
-             (f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at {v0:g} km/h; "
+             (f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at "
+              f"{v0:g} km/h; "
               "the spectrum of every dropper in the analysis section, each model and speed, is in study.json "
               "(<code>fatigue</code>, bins <code>fatigue_spectrum_edges_N</code>):</p>"),
              img("fatigue_spectra", "load spectra")]
@@ -136,7 +142,8 @@ def _why_paragraph(res: StudyResults) -> str:
     text = (f"<p><b>Reading the verdicts.</b> In the 0–20 Hz band the three dropper models give dropper loads within "
             f"{f_max:.1f} % of each other's maximum at every dropper and speed compared"
             + ("" if not same else ": below 20 Hz every model acts as the same tension-only link")
-            + f". The dropper's axial mode against its contact-wire clamp is near {freq:.0f} Hz for the rods of span {SPAN}"
+            + f". The dropper's axial mode against its contact-wire clamp is near {freq:.0f} Hz for the rods of "
+            f"span {SPAN}"
             + (" (an upper estimate), far above 20 Hz" if freq > 100.0 else " (an upper estimate)") + ". "
             f"In the raw impact peaks after a dropper slackens the models differ by up to {r_max:.0f} %; in our model "
             "those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on them. ")
@@ -155,7 +162,8 @@ def _kid_paragraph(res: StudyResults) -> str:
         parts.append(f"dropper {i}: 0–20 Hz maximum load within {max(filt):.1f} % of the rod's for every k_id run, "
                      f"raw peaks within {max(raw):.0f} %")
     ks = list(next(iter(res.k_id.values())))
-    return (f"<p>k_id from {min(ks) / 1e3:g} to {max(ks) / 1e3:g} kN/m: {'; '.join(parts)}. For scale, the rods of span "
+    return (f"<p>k_id from {min(ks) / 1e3:g} to {max(ks) / 1e3:g} kN/m: {'; '.join(parts)}. For scale, the rods "
+            "of span "
             f"{SPAN} have an axial stiffness EA/L of {min(rods) / 1e3:.0f}–{max(rods) / 1e3:.0f} kN/m.</p>")
 
 

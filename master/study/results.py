@@ -310,7 +310,8 @@ class StudyResults:
             "span_droppers": {dropper_key(i): {m: d.to_json() for m, d in row.items()}
                               for i, row in self.span_droppers.items()},
             "span_dropper_rods": {dropper_key(i): d.to_json() for i, d in self.span_dropper_rods.items()},
-            "k_id": {dropper_key(i): {k_id_key(k): d.to_json() for k, d in row.items()} for i, row in self.k_id.items()},
+            "k_id": {dropper_key(i): {k_id_key(k): d.to_json() for k, d in row.items()}
+                     for i, row in self.k_id.items()},
             "speed_droppers": {dropper_key(i): {speed_key(v): {m: d.to_json() for m, d in row.items()}
                                                 for v, row in per_v.items()}
                                for i, per_v in self.speed_droppers.items()},

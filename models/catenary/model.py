@@ -23,8 +23,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from models.catenary import elements as el
-from models.catenary.assembly import (CONTACT, MESSENGER, DofMap, assemble_matrix, assemble_vector,
-                                      diagonal, wire_element_dofs)
+from models.catenary.assembly import (
+    CONTACT,
+    MESSENGER,
+    DofMap,
+    assemble_matrix,
+    assemble_vector,
+    diagonal,
+    wire_element_dofs,
+)
 from models.catenary.droppers import DROPPER_MODELS, DropperSite
 from models.catenary.geometry import Stations, build_stations
 from models.catenary.params import CatenaryParams, WireParams, check_dropper_model
@@ -197,7 +204,7 @@ class CatenaryModel:
             raise ValueError(f"position {x} m is outside the line [0, {xs[-1]}] m")
         e = self._last_element                       # the pantograph moves on: try the last element
         if not (xs[e] <= x < xs[e + 1] or (e == len(xs) - 2 and x == xs[-1])):
-            e = int(min(np.searchsorted(self.stations.x, x, side="right") - 1, len(xs) - 2))
+            e = min(int(np.searchsorted(self.stations.x, x, side="right")) - 1, len(xs) - 2)
             self._last_element = e
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
@@ -248,5 +255,6 @@ class CatenaryModel:
         wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
         f += assemble_vector(wc, -(half + p.droppers.clamp_mass_contact * g), n)
         f += assemble_vector(wm, -(half + p.droppers.clamp_mass_messenger * g), n)
-        f += assemble_vector(dm.index(CONTACT, "w", st.support[1:-1]), np.full(st.support.size - 2, -p.supports.steady_arm_mass * g), n)
+        arms = st.support[1:-1]
+        f += assemble_vector(dm.index(CONTACT, "w", arms), np.full(arms.size, -p.supports.steady_arm_mass * g), n)
         return f

@@ -3,10 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from models.params import (ParameterError, check_finite, check_non_negative, check_positive,
-                           check_range)
-
 from models.catenary.droppers import DROPPER_MODELS
+from models.params import ParameterError, check_finite, check_non_negative, check_positive, check_range
 
 
 @dataclass(frozen=True)

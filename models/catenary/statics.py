@@ -6,9 +6,9 @@ quantity that the registration (steady) arm is adjusted to hold, so the arm take
 force this needs (``supports.steady_arm_holds_height``). With that switch off, the arm carries no
 static load, and the wire height at the registration point follows from equilibrium: a level wire
 then sags there by a few millimetres between the first droppers of two spans, and with presag the
-wire's kink between the end droppers loads those droppers instead of the arm. The shape is found wire by wire, in the linear (small-slope) model that
-the dynamics uses, with vertical displacements measured from straight reference lines through the
-supports:
+wire's kink between the end droppers loads those droppers instead of the arm. The shape is found
+wire by wire, in the linear (small-slope) model that the dynamics uses, with vertical displacements
+measured from straight reference lines through the supports:
 
 1. contact wire alone, pinned at the line ends, its height prescribed at the droppers (and the
    registration points): the reactions there are the static dropper (and steady-arm) forces;
@@ -29,8 +29,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
 from models.catenary.assembly import assemble_matrix, assemble_vector
-from models.catenary.elements import (beam_bending_stiffness, beam_geometric_stiffness,
-                                      beam_uniform_load)
+from models.catenary.elements import beam_bending_stiffness, beam_geometric_stiffness, beam_uniform_load
 from models.catenary.geometry import Stations
 from models.catenary.params import CatenaryParams, WireParams
 

@@ -9,7 +9,8 @@ against which the FMU co-simulation is measured.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from models.catenary.model import DROPPER, SUPPORT, CatenaryModel
-from models.catenary.stepper import StepperBase
+from models.catenary.stepper import Stepper
 from models.presets import Preset
 
 
@@ -88,10 +88,10 @@ class CatenaryProbe:
                                ("support_uplift", "f8", (ns,)), ("support_force", "f8", (ns,))])
         self.recorder = Recorder(self.dtype, capacity)
 
-    def slack_droppers(self, stepper: StepperBase) -> int:
+    def slack_droppers(self, stepper: Stepper[Any]) -> int:
         return int(np.count_nonzero(stepper.lam[self.droppers] > 0))
 
-    def record(self, stepper: StepperBase, time: float, position: float) -> None:
+    def record(self, stepper: Stepper[Any], time: float, position: float) -> None:
         forces = stepper.element_forces()
         self.recorder.append((time, position, stepper.contact_force, stepper.contact_wire_height,
                               self.slack_droppers(stepper), forces[self.droppers],
@@ -103,7 +103,8 @@ class CatenaryProbe:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.stem}.tmp.npz")
         rows = self.recorder.rows
-        np.savez_compressed(tmp, **{name: rows[name] for name in self.dtype.names or ()}, **self.layout.arrays())
+        arrays = {name: rows[name] for name in self.dtype.names or ()} | self.layout.arrays()
+        np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
         tmp.replace(path)
         return path
 

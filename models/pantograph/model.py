@@ -93,7 +93,7 @@ class PantographStepper:
         self.q, self.v = np.array(q, float), np.array(v, float)
         f = load.copy()
         f[0] -= contact_force
-        self.a = np.linalg.solve(m.M, f - m.C @ self.v - m.K @ self.q)
+        self.a = np.asarray(np.linalg.solve(m.M, f - m.C @ self.v - m.K @ self.q), dtype=float)
         self.load_now, self.force_now = load.copy(), float(contact_force)
 
     def predict(self, load_next: np.ndarray) -> float:

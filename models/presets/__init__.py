@@ -14,9 +14,16 @@ from typing import Any
 
 from models.catenary.params import CatenaryParams, check_dropper_model
 from models.pantograph.params import PantographParams
+from models.params import (
+    ParameterError,
+    check_non_negative,
+    check_positive,
+    check_range,
+    from_mapping,
+    replace_path,
+    to_mapping,
+)
 from models.timegrid import whole_multiple
-from models.params import (ParameterError, check_non_negative, check_positive, check_range,
-                           from_mapping, replace_path, to_mapping)
 
 
 @dataclass(frozen=True)
@@ -96,18 +103,18 @@ class Preset:
             return sim.duration
         return (self.catenary.line.length - sim.start_position) / sim.speed
 
-    def replace(self, **dotted: Any) -> "Preset":
+    def replace(self, **dotted: Any) -> Preset:
         """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``."""
         out = self
         for key, value in dotted.items():
             out = replace_path(out, key, value)
         return out
 
-    def with_dropper_model(self, name: str) -> "Preset":
+    def with_dropper_model(self, name: str) -> Preset:
         """A copy with another dropper model (:data:`models.catenary.droppers.DROPPER_MODELS`)."""
         return self.replace(**{"simulation.dropper_model": name})
 
-    def with_overrides(self, text: str) -> "Preset":
+    def with_overrides(self, text: str) -> Preset:
         """A copy changed by ``name = value`` TOML lines with dotted names (the FMUs' ``overrides``
         parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused."""
         return self.replace(**parse_overrides(text))

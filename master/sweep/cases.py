@@ -1,0 +1,153 @@
+"""The cases of a sweep: what a case is, its key, the cross product of parameter lists, and the
+checks that a case can run and be analysed (made before anything runs)."""
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from models.params import ParameterError
+
+if TYPE_CHECKING:
+    from models.presets import Preset
+
+#: short command-line names of the common sweep parameters
+ALIASES = {"dropper": "simulation.dropper_model", "speed": "simulation.speed_kmh"}
+
+#: a section of the line, (start, end) in m
+Section = tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a sweep: a preset (shipped name or TOML path), dotted-name changes and the
+    analysis section (None: the default). The preset's text travels with the case (a worker needs
+    no preset file, and a file edited during a sweep does not change a case already made);
+    ``preset_digest``, its hash, is part of the key, so an edited preset file makes new cases."""
+
+    preset: str
+    changes: tuple[tuple[str, Any], ...] = ()
+    section: Section | None = None
+    preset_digest: str = ""
+    preset_text: str = field(default="", repr=False, compare=False)
+
+    @classmethod
+    def make(cls, preset: str, changes: dict[str, Any], section: Section | None = None) -> Case:
+        from models.presets import preset_text
+        if Path(preset).suffix == ".toml":
+            preset = str(Path(preset).resolve())
+        text = preset_text(preset)
+        digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+        frozen = tuple(sorted((k, _freeze(v)) for k, v in changes.items()))
+        return cls(preset, frozen, None if section is None else (float(section[0]), float(section[1])), digest, text)
+
+    @property
+    def key(self) -> str:
+        """A stable, readable identifier: preset, dropper, speed and the other values, plus a hash
+        of the whole case at full precision (two different cases never share a key)."""
+        ch = dict(self.changes)
+        parts = [Path(self.preset).stem]
+        for name in ("simulation.dropper_model", "simulation.speed_kmh"):
+            if name in ch:
+                parts.append(fmt(ch[name]))
+        parts += [f"{k.rsplit('.', 1)[-1]}={fmt(v)}" for k, v in self.changes
+                  if k not in ("simulation.dropper_model", "simulation.speed_kmh")]
+        if self.section is not None:
+            parts.append(f"section={self.section[0]:g}-{self.section[1]:g}")
+        canon = [self.preset, self.preset_digest, [(k, _canonical(v)) for k, v in self.changes],
+                 None if self.section is None else [repr(x) for x in self.section]]
+        digest = hashlib.sha1(json.dumps(canon).encode()).hexdigest()[:10]
+        slug = re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "_".join(parts))[:80]
+        return f"{slug}_{digest}"
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """The changes as given (lists as lists), by dotted name."""
+        return {k: _thaw(v) for k, v in self.changes}
+
+    @property
+    def parameters(self) -> dict[str, Any]:
+        """The changes other than dropper model and speed (the table has columns of their own)."""
+        return {k: _thaw(v) for k, v in self.changes if k not in ALIASES.values()}
+
+    def resolve(self) -> Preset:
+        """The case's preset: the preset's text (or file) with the changes applied."""
+        from models.presets import load_preset, preset_from_text
+        base = preset_from_text(self.preset_text, self.preset) if self.preset_text else load_preset(self.preset)
+        return base.replace(**self.values)
+
+
+def _freeze(value: Any) -> Any:
+    """Lists (e.g. dropper positions) as tuples, so that a case is hashable."""
+    return tuple(_freeze(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def _thaw(value: Any) -> Any:
+    return [_thaw(v) for v in value] if isinstance(value, tuple) else value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _canonical(value: Any) -> Any:
+    """Numbers at full precision whatever their type (350 and 350.0 are one value)."""
+    if _is_number(value):
+        return repr(float(value))
+    if isinstance(value, tuple):
+        return [_canonical(v) for v in value]
+    return str(value)
+
+
+def fmt(value: Any) -> str:
+    """A value as case keys and messages show it (numbers in ``%g``, tuples as ``[a,b]``)."""
+    if isinstance(value, tuple):
+        return "[" + ",".join(fmt(v) for v in value) + "]"
+    return f"{value:g}" if _is_number(value) else str(value)
+
+
+def cross_product(presets: list[str], values: dict[str, list[Any]], common: dict[str, Any] | None = None,
+                  section: Section | None = None) -> list[Case]:
+    """Every combination of ``values`` (dotted name -> list) for every preset, with ``common``
+    changes in all cases. Every case is checked here, before anything runs: a bad name or value
+    raises ParameterError, naming the case."""
+    from models.presets import check_parameter_name, load_preset
+    names = list(values)
+    for p in presets:
+        base = load_preset(p)
+        for name in [*names, *(common or {})]:
+            check_parameter_name(base, name)
+    cases = []
+    for p in presets:
+        for combo in itertools.product(*(values[n] for n in names)):
+            case = Case.make(p, {**(common or {}), **dict(zip(names, combo, strict=True))}, section)
+            check_case(case)
+            cases.append(case)
+    return list(dict.fromkeys(cases))          # keep order, drop repeats
+
+
+def check_case(case: Case) -> None:
+    """Raise ParameterError (its message naming the case) unless the case's preset is valid and its
+    run can be analysed: an analysis section within the travelled part of the line, a time step
+    fine enough for the 0–20 Hz statistics."""
+    from master.analysis import CUTOFF_HZ, default_section
+    try:
+        preset = case.resolve()
+        sim, line = preset.simulation, preset.catenary.line
+        start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
+        if case.section is None:
+            default_section(line.span_length, line.n_spans, start, end)
+        elif case.section[1] < start or case.section[0] > end:
+            raise ParameterError("section", f"{case.section[0]:g}:{case.section[1]:g}",
+                                 f"the pantograph runs over {start:g}–{end:.1f} m only")
+        step = sim.output_step or sim.time_step
+        if not step < 0.5 / CUTOFF_HZ:
+            raise ParameterError("simulation.time_step", step, f"too coarse for the 0–{CUTOFF_HZ:g} Hz analysis "
+                                 f"(must be below {0.5 / CUTOFF_HZ:g} s)")
+    except ParameterError as err:
+        combo = ", ".join(f"{k}={fmt(v)}" for k, v in case.changes)
+        raise ParameterError(err.field, err.value, f"{err.reason} (in the case {combo})") from None

@@ -87,8 +87,10 @@ def test_two_worker_sweep_keeps_a_crashed_case_apart_and_resumes(tmp_path):
     """Two workers; one is killed while it runs a case: that case alone fails, the others finish,
     and a second sweep runs only the failed one."""
     import threading
+
     import dask
     from distributed import Client, LocalCluster
+
     from master.run import run_fmus
     out = tmp_path / "sweep"
     cases = cross_product(["seed-350"], {"simulation.speed_kmh": [250.0, 300.0, 350.0, 400.0]},

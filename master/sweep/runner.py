@@ -81,7 +81,8 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
 
             def submit() -> Future:
                 case = queue.pop(0)
-                fut = client.submit(worker_case, case, str(out), str(build), key=f"pantocat-{tag}-{case.key}", pure=False)
+                fut = client.submit(worker_case, case, str(out), str(build), key=f"pantocat-{tag}-{case.key}",
+                                    pure=False)
                 futures[fut] = case
                 return fut
 

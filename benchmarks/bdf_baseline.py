@@ -3,7 +3,7 @@ scipy's variable-order BDF (``solve_ivp(method="BDF")`` with a sparse Jacobian, 
 ode15s that the paper used), over a short window, against our fixed-step solver on the same model
 and window.
 
-    python benchmarks/bdf_baseline.py [--window 0.5] [--dropper rod] [--rtol 1e-3]
+    python -m benchmarks.bdf_baseline [--window 0.5] [--dropper rod] [--rtol 1e-3] [--json bdf.json]
 
 BDF needs ẏ = f(t, y) with a sparse Jacobian, so both solvers use the catenary with HRZ-lumped mass
 here (the consistent mass would make M⁻¹K dense). The right-hand side holds the same tension-only
@@ -12,19 +12,15 @@ droppers, bilinear supports and penalty contact; the Jacobian supplied is that o
 """
 from __future__ import annotations
 
-import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from models.coupling.monolithic import MonolithicSolver  # noqa: E402
-from models.presets import load_preset  # noqa: E402
+from benchmarks.common import case_parser, module_name, write_json
+from models.coupling.monolithic import MonolithicSolver
+from models.presets import load_preset
 
 
 def bdf_run(preset, dropper: str, window: float, rtol: float = 1e-3, atol: float = 1e-6):
@@ -65,7 +61,7 @@ def bdf_run(preset, dropper: str, window: float, rtol: float = 1e-3, atol: float
                    [None, None, -sp.diags(mpinv) @ sp.csr_matrix(pan.K), -sp.diags(mpinv) @ sp.csr_matrix(pan.C)]],
                   format="csc")
     y0 = np.concatenate([solver.cat_step.x, np.zeros(n), solver.pan_step.q, np.zeros(npn)])
-    t_eval = np.arange(int(round(window / sim.time_step)) + 1) * sim.time_step
+    t_eval = np.arange(round(window / sim.time_step) + 1) * sim.time_step
     t0 = time.perf_counter()
     sol = solve_ivp(rhs, (0.0, window), y0, method="BDF", jac=jac, rtol=rtol, atol=atol, t_eval=t_eval)
     wall = time.perf_counter() - t0
@@ -88,21 +84,25 @@ def ours(preset, dropper: str, window: float):
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", default="seed-350")
-    parser.add_argument("--dropper", default="rod")
-    parser.add_argument("--window", type=float, default=0.5)
-    parser.add_argument("--rtol", type=float, default=1e-3)
+    parser = case_parser(__doc__)
+    parser.add_argument("--window", type=float, default=0.5, help="simulated window, s")
+    parser.add_argument("--rtol", type=float, default=1e-3, help="BDF's relative tolerance")
+    parser.add_argument("--atol", type=float, default=1e-6, help="BDF's absolute tolerance")
     args = parser.parse_args()
     preset = load_preset(args.preset)
-    t_ours, f_ours, w_ours = ours(preset, args.dropper, args.window)
-    t_bdf, f_bdf, w_bdf, stats = bdf_run(preset, args.dropper, args.window, args.rtol)
+    _, f_ours, w_ours = ours(preset, args.dropper, args.window)
+    _, f_bdf, w_bdf, stats = bdf_run(preset, args.dropper, args.window, args.rtol, args.atol)
     rms = float(np.sqrt(np.mean((f_bdf - f_ours) ** 2)))
     print(f"{preset.name}, {args.dropper} droppers, {args.window:g} s window, lumped mass")
     print(f"ours (generalized-α, dt {preset.simulation.time_step:g} s): {w_ours:.2f} s")
     print(f"BDF (solve_ivp, rtol {args.rtol:g}): {w_bdf:.2f} s, {stats}")
     print(f"ratio BDF / ours: {w_bdf / w_ours:.0f}x; contact force RMS difference {rms:.2f} N "
           f"(std of the force {f_ours.std():.1f} N)")
+    write_json(args.json, module_name(__file__), {
+        "preset": preset.name, "dropper": args.dropper, "window": args.window, "lumped_mass": True,
+        "time_step": preset.simulation.time_step, "rtol": args.rtol, "atol": args.atol,
+        "ours_wall": w_ours, "bdf_wall": w_bdf, "ratio": w_bdf / w_ours, "bdf_stats": stats,
+        "contact_force_rms_difference": rms, "contact_force_std": float(f_ours.std())})
 
 
 if __name__ == "__main__":

@@ -1,40 +1,41 @@
 """Wall time of the monolithic solver on the seed paper's case: seed-350, 8 s at 350 km/h.
 
-    python benchmarks/bench_monolithic.py [--repeat 3] [--dropper rod] [--time-step 5e-4]
+    python -m benchmarks.bench_monolithic [--repeat 3] [--dropper rod] [--time-step 5e-4] [--json bench.json]
 
 Prints the median wall time over the repeats, the real-time factor and the per-step cost, with the
 machine it ran on. The seed paper needed 1444 s (rod) and 2545 s (beam) of CPU time for this case.
 """
 from __future__ import annotations
 
-import argparse
-import os
-import platform
 import statistics
-import sys
 import time
-from pathlib import Path
+from typing import Any
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from models.coupling.monolithic import MonolithicSolver  # noqa: E402
-from models.presets import load_preset  # noqa: E402
+from benchmarks.common import DROPPERS, machine_line, module_name, parser, write_json
+from models.coupling.monolithic import MonolithicSolver
+from models.presets import load_preset
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--dropper", nargs="+", default=["rod"], choices=["rod", "beam", "spring"])
-    parser.add_argument("--time-step", type=float)
-    parser.add_argument("--preset", default="seed-350")
-    args = parser.parse_args()
+    ap = parser(__doc__)
+    ap.add_argument("--repeat", type=int, default=3, help="runs per dropper model (the median is reported)")
+    ap.add_argument("--dropper", nargs="+", default=["rod"], choices=DROPPERS, help="dropper models")
+    ap.add_argument("--time-step", type=float, help="time step, s (default: the preset's)")
+    ap.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
+    ap.add_argument("--preset", default="seed-350", help="shipped preset name or TOML file")
+    args = ap.parse_args()
     preset = load_preset(args.preset)
+    changes: dict[str, Any] = {}
     if args.time_step:
-        preset = preset.replace(**{"simulation.time_step": args.time_step})
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
-          f"{platform.python_version()}, {platform.platform()}")
-    print(f"case: {preset.name}, {preset.duration:g} s at {preset.simulation.speed_kmh:g} km/h, "
-          f"time step {preset.simulation.time_step:g} s, monolithic solver")
+        changes["simulation.time_step"] = args.time_step
+    if args.duration:
+        changes["simulation.duration"] = args.duration
+    preset = preset.replace(**changes)
+    sim = preset.simulation
+    print(machine_line())
+    print(f"case: {preset.name}, {preset.duration:g} s at {sim.speed_kmh:g} km/h, "
+          f"time step {sim.time_step:g} s, monolithic solver")
+    rows = []
     for dropper in args.dropper:
         walls = []
         for _ in range(args.repeat):
@@ -43,10 +44,16 @@ def main() -> None:
             result = solver.run()
             walls.append(time.perf_counter() - t0)
         med = statistics.median(walls)
-        print(f"{dropper:6s} DOFs {solver.catenary.n_dof:5d}  steps {solver.n_steps:6d}  "
+        row = {"dropper": dropper, "n_dof": solver.catenary.n_dof, "n_steps": solver.n_steps, "walls": walls,
+               "median_wall": med, "real_time_factor": med / result.simulated_time,
+               "us_per_step": 1e6 * med / solver.n_steps}
+        rows.append(row)
+        print(f"{dropper:6s} DOFs {row['n_dof']:5d}  steps {row['n_steps']:6d}  "
               f"median wall {med:6.2f} s (runs: {', '.join(f'{w:.2f}' for w in walls)})  "
-              f"real-time factor {med / result.simulated_time:.3f}  "
-              f"{1e6 * med / solver.n_steps:.0f} us/step")
+              f"real-time factor {row['real_time_factor']:.3f}  {row['us_per_step']:.0f} us/step")
+    write_json(args.json, module_name(__file__), {
+        "preset": preset.name, "duration": preset.duration, "speed_kmh": sim.speed_kmh,
+        "time_step": sim.time_step, "repeat": args.repeat, "solver": "monolithic", "rows": rows})
 
 
 if __name__ == "__main__":

@@ -6,7 +6,8 @@
 Prints ``{"wall": ..., "build": ..., "run": ..., "loop": ..., "simulated": ..., "rss_mb": ...}``:
 wall = solver import, model build and run (the imports of numpy and the presets not counted),
 build = constructing the solver, run = ``run()`` alone, loop = the run's own wall time (the
-result's ``wall_time``), simulated = simulated time, s; rss_mb = the process's peak memory.
+result's ``wall_time``), simulated = simulated time, s; rss_mb = the process's peak memory;
+solver = the module of the monolithic solver that ran.
 
 This module imports only the standard library, ``models`` and ``master``, so that
 ``ab_compare`` can run it by its file path against another tree on ``PYTHONPATH``; the monolithic
@@ -55,7 +56,8 @@ def measure(mode: str, dropper: str, preset_name: str = "seed-350", *, spans: in
         t1 = time.perf_counter()
         result = solver.run()
         t2 = time.perf_counter()
-        out.update(build=t1 - t0, run=t2 - t1, n_dof=int(solver.catenary.n_dof), n_steps=int(solver.n_steps))
+        out.update(build=t1 - t0, run=t2 - t1, n_dof=int(solver.catenary.n_dof), n_steps=int(solver.n_steps),
+                   solver=type(solver).__module__)
     else:
         from master.fmu import DEFAULT_BUILD_DIR
         from master.run import run_fmus

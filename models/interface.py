@@ -145,13 +145,15 @@ def _parameter(name: str, type_: VariableType, unit: str, description: str,
 #: droppers of the monitored span given as outputs (0 beyond the span's count)
 N_MONITORED = 9
 
-OVERRIDES = ("`name = value` TOML lines changing the preset by dotted name, e.g. "
-             "`simulation.dropper_model = \"beam\"` (unknown names are refused)")
+def _overrides(example: str) -> str:
+    return (f"`name = value` TOML lines changing the preset by dotted name, e.g. `{example}`; unknown names "
+            "are refused")
 
 CATENARY = Unit("catenary", "PantocatCatenary",
                 "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
-    _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset", "seed-350"),
-    _parameter("overrides", "String", "–", OVERRIDES, ""),
+    _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset; the pantograph starts at "
+               "its `simulation.start_position`, from where the `position` input must follow on", "seed-350"),
+    _parameter("overrides", "String", "–", _overrides('simulation.dropper_model = "beam"'), ""),
     _parameter("static_start", "Boolean", "–",
                "start in static equilibrium pressed by the pantograph head described by the next three "
                "parameters (else unloaded)", False),
@@ -175,7 +177,7 @@ PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
                   "Lumped-mass pantograph with penalty contact of the pantocat simulator", (
     _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset (its `[pantograph]` "
                "table and time step are used)", "seed-350"),
-    _parameter("overrides", "String", "–", OVERRIDES + ", e.g. `pantograph.static_uplift = 90.0`", ""),
+    _parameter("overrides", "String", "–", _overrides("pantograph.static_uplift = 90.0"), ""),
     _parameter("use_start_wire_height", "Boolean", "–",
                "start against `start_wire_height` (else against the `wire_height` input)", False),
     _parameter("start_wire_height", "Real", "m", "wire height to start against", 0.0),

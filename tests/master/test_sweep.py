@@ -13,8 +13,8 @@ import pytest
 
 from master.sweep import Case, SweepTable, cross_product, run_sweep
 from models.params import ParameterError
+from tests.helpers import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 # tiny cases: 0.3 s of the seed line, the analysis section starting where the pantograph starts
 TINY = {"simulation.duration": 0.3, "simulation.start_position": 90.0}
 
@@ -83,6 +83,8 @@ def test_table_rewrites_atomically_and_keeps_order(tmp_path):
     assert again.done("b") and not again.done("a") and not again.done("c")
 
 
+@pytest.mark.dask
+@pytest.mark.fmu
 def test_two_worker_sweep_keeps_a_crashed_case_apart_and_resumes(tmp_path):
     """Two workers; one is killed while it runs a case: that case alone fails, the others finish,
     and a second sweep runs only the failed one."""
@@ -139,6 +141,8 @@ def test_two_worker_sweep_keeps_a_crashed_case_apart_and_resumes(tmp_path):
     assert all(r["status"] == "ok" for r in _read(out / "summary.csv"))
 
 
+@pytest.mark.dask
+@pytest.mark.fmu
 def test_interrupted_sweep_resumes_from_its_table(tmp_path):
     """Ctrl-C in a terminal (SIGINT to the whole process group), then the same command again."""
     out = tmp_path / "sweep"
@@ -206,6 +210,8 @@ def test_sweep_cli_user_mistakes(tmp_path):
     assert (foreign / "summary.csv").read_text() == "a,b\n1,2\n"
 
 
+@pytest.mark.dask
+@pytest.mark.fmu
 def test_sweep_on_an_existing_cluster(tmp_path):
     from distributed import LocalCluster
     cases = cross_product(["seed-350"], {"simulation.dropper_model": ["rod", "beam"]}, TINY)

@@ -5,7 +5,6 @@ import dataclasses
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,9 +17,9 @@ from models.catenary.reference import newton_piecewise
 from models.coupling.monolithic import MonolithicSolver
 from models.interface import BaseMotion, CatenaryInputs, PantographInputs
 from models.pantograph.model import PantographModel
-from tests.helpers import short_line
+from tests.helpers import ROOT, short_line
 
-ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.fmu
 
 
 @pytest.fixture(scope="module")
@@ -117,17 +116,6 @@ def test_pantograph_fmu_free_response_matches_analytic_solution(fmus, tmp_path):
     exact = np.array([(expm(a * ti) @ y0)[0] + q_free[0] for ti in t[::100]])
     amplitude = np.abs(heads - q_free[0]).max()
     assert np.abs(heads[::100] - exact).max() < 2e-3 * amplitude
-
-
-def test_pantograph_natural_frequencies():
-    """Two-mass chain: ω² are the eigenvalues of M⁻¹K, in closed form."""
-    preset = short_line()
-    pan = PantographModel(preset.pantograph)
-    (m1, m2), (k1, k2) = preset.pantograph.masses, preset.pantograph.stiffnesses
-    b = (k1 + k2) / m2 + k1 / m1
-    c = k1 * k2 / (m1 * m2)
-    w2 = np.array([(b - np.sqrt(b * b - 4 * c)) / 2, (b + np.sqrt(b * b - 4 * c)) / 2])
-    assert pan.natural_frequencies() == pytest.approx(np.sqrt(w2) / (2 * np.pi), rel=1e-12)
 
 
 def test_fmu_state_restore_replays_bit_identically(fmus, tmp_path):
@@ -302,6 +290,6 @@ def test_serialized_state_restores_the_catenary(fmus, tmp_path):
         for n in range(20, 40):
             fmu.set(position=70.0 + 20.0 * n * h)
             fmu.do_step(n * h, h)
-        assert fmu.get_reals(["wire_height"]) != before[:1]
+        assert abs(fmu.get_reals(["wire_height"])[0] - before[0]) > 1e-9    # the wire has moved on
         fmu.set_state(fmu.slave.deSerializeFMUstate(blob))
         assert fmu.get_reals(["wire_height", "predicted_height"]) == before

@@ -1,16 +1,13 @@
 """Monolithic solver: invariants of whole runs."""
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from models.coupling.monolithic import MonolithicSolver
 from models.presets import load_preset
-from tests.helpers import short_line
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.helpers import ROOT, short_line
 
 
 @pytest.mark.parametrize("name, changes", [
@@ -48,17 +45,24 @@ def test_start_from_static_equilibrium_has_no_transient():
 
 
 def test_contact_force_of_the_three_dropper_models_agree():
-    """The seed paper's finding (contact force within 1.5 % across dropper models) holds in the mean
-    and the standard deviation on a short line."""
+    """The seed paper's finding (contact force within 1.5 % across dropper models), point by point in
+    the 0–20 Hz band: the beam model against the rod, and the spring model with a k_id twice the
+    rod's stiffness (with the reference's massless droppers the spring of the rod's stiffness is the
+    rod itself). Each model must really differ from the rod, else the comparison proves nothing."""
+    from master.analysis import lowpass
     preset = short_line(spans=6, **{"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
                                     "simulation.duration": 2.5})
-    stats = {}
-    for dropper in ("rod", "beam", "spring"):
-        f = MonolithicSolver(preset.with_dropper_model(dropper)).run().contact_force
-        stats[dropper] = (f.mean(), f.std())
-    for dropper in ("beam", "spring"):
-        assert stats[dropper][0] == pytest.approx(stats["rod"][0], rel=0.015)
-        assert stats[dropper][1] == pytest.approx(stats["rod"][1], rel=0.05)
+    dt = preset.simulation.time_step
+    rod = lowpass(MonolithicSolver(preset).run().contact_force, dt)
+    k_rod = preset.catenary.droppers.axial_stiffness
+    variants = {"beam": preset.with_dropper_model("beam"),
+                "spring": preset.with_dropper_model("spring").replace(
+                    **{"catenary.droppers.spring_stiffness": 2.0 * k_rod})}
+    for name, variant in variants.items():
+        f = lowpass(MonolithicSolver(variant).run().contact_force, dt)
+        gap = np.abs(f - rod).max() / np.abs(rod).max()
+        assert 1e-5 < gap < 0.05, name
+        assert f.std() == pytest.approx(rod.std(), rel=0.015), name
 
 
 def test_physics_core_never_imports_fmi_code():

@@ -2,9 +2,6 @@
 dropper statistics against a hand-made results folder, the EN 50318 check, the HTML report."""
 import json
 import re
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +18,6 @@ from master.analysis import (
 )
 from models.presets import load_preset
 
-ROOT = Path(__file__).resolve().parents[1]
 DT = 5e-4
 
 
@@ -165,16 +161,3 @@ def test_report_writes_html_with_non_empty_figures(tmp_path):
     assert "<table>" in page and "Uplift" in page
 
 
-@pytest.mark.slow
-def test_validate_en50318_end_to_end(tmp_path):
-    """The full validation through the FMUs: both speeds, every quantity within its range."""
-    proc = subprocess.run([sys.executable, "-m", "master", "validate", "en50318", "--out", str(tmp_path / "v"),
-                           "--build-dir", str(tmp_path / "fmus")], cwd=tmp_path, capture_output=True, text=True,
-                          timeout=1200, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    data = json.loads((tmp_path / "v" / "validation.json").read_text())
-    assert data["passed"] is True
-    assert set(data["speeds"]) == {"250", "300"}
-    assert (tmp_path / "v" / "validation.html").is_file()
-    assert (tmp_path / "v" / "250" / "report.html").is_file()
-    assert "FAIL" not in proc.stdout

@@ -5,15 +5,13 @@ import subprocess
 import sys
 from dataclasses import FrozenInstanceError, replace
 from html import escape
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from master import fatigue
 from master.analysis import ResultsFolder, lowpass
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.helpers import ROOT
 
 
 def test_rainflow_counts_known_histories():
@@ -43,6 +41,8 @@ def short_study(tmp_path_factory):
     return out, res
 
 
+@pytest.mark.dask
+@pytest.mark.fmu
 def test_study_writes_report_and_comparison(short_study):
     out, res = short_study
     data = json.loads((out / "study.json").read_text())
@@ -77,6 +77,8 @@ def test_study_writes_report_and_comparison(short_study):
         assert sum(d["spectrum"]) >= d["cycles"] - 1e-9
 
 
+@pytest.mark.dask
+@pytest.mark.fmu
 def test_study_numbers_follow_from_the_runs(short_study):
     """Recompute one relative difference and one fatigue figure from the runs' own files."""
     out, _ = short_study

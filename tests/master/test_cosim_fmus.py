@@ -1,0 +1,60 @@
+"""The master: orderings and iterations with in-process slaves, the CLI through a subprocess, and
+the SSP export run by libcosim (an FMI importer this project did not write)."""
+
+import numpy as np
+import pytest
+
+from master.cosim import CouplingOptions, Vehicle, cosimulate, fmu_parameters
+from tests.helpers import CASE, run_direct, short_line
+
+pytestmark = pytest.mark.fmu
+
+
+def test_iterations_through_fmus_free_their_states(tmp_path):
+    """Rollback every exchange through fmpy: runs, and equals the direct ports' result."""
+    from master.cosim import FmuCatenary, FmuPantograph
+    from master.fmu import FmuInstance, build_fmus
+    preset = short_line(**{**CASE, "simulation.duration": 0.1})
+    path = tmp_path / "case.toml"
+    path.write_text(preset.to_toml())
+    fmus = build_fmus(tmp_path / "fmus")
+    sim = preset.simulation
+    with FmuInstance(fmus["PantocatCatenary"], "c") as c, FmuInstance(fmus["PantocatPantograph"], "p") as p:
+        cat_par, pan_par = fmu_parameters(preset, str(path))
+        res = cosimulate(FmuCatenary(c, cat_par), FmuPantograph(p, pan_par),
+                         Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                         options=CouplingOptions(exchange_period=sim.time_step, explicit=True, iterations=2))
+    direct = run_direct(preset, explicit=True, iterations=2)
+    assert np.abs(res.contact_force - direct).max() < 1e-9 * direct.max()
+
+
+def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
+    """The exported SSP, run by libcosim's fixed-step algorithm, gives the contact force of the
+    master's Jacobi ordering at the same exchange period (both step every unit from t_n values)."""
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from master.ssp import export_ssp
+    preset = short_line(**CASE)
+    toml = tmp_path / "case.toml"
+    toml.write_text(preset.to_toml())
+    ssp = export_ssp(str(toml), preset, tmp_path / "case.ssp", build_dir=tmp_path / "fmus")
+    log_output_level(CosimLogLevel.WARNING)
+    h = preset.simulation.time_step
+    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
+    index = {name(s.name): s.index for s in execution.slave_infos()}
+    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
+    n = int(round(preset.duration / h))
+    forces = []
+    for _ in range(n):
+        execution.step()
+        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
+    master = run_direct(preset, coupling="jacobi", extrapolate=False)
+    forces = np.array(forces)
+    assert forces.std() > 1.0
+    assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()

@@ -10,10 +10,6 @@ the dynamic force, and the time spent slack, over the whole run.
 """
 from __future__ import annotations
 
-import json
-import tomllib
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -97,43 +93,6 @@ def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[flo
     per_support = [{"x": float(x), "uplift_max": float(uplift[:, i].max())} for i, x in enumerate(support_x)]
     inside = (support_x >= section[0]) & (support_x <= section[1])
     return per_support, float(uplift[:, inside].max()) if inside.any() else float("nan")
-
-
-@dataclass
-class ResultsFolder:
-    """A results folder read back: the arrays of timeseries.npz, the resolved inputs, the summary."""
-
-    path: Path
-    series: dict[str, np.ndarray]
-    inputs: dict[str, Any]
-    summary: dict[str, Any]
-
-    @classmethod
-    def load(cls, path: str | Path) -> ResultsFolder:
-        path = Path(path)
-        for name in ("timeseries.npz", "inputs.toml", "summary.json"):
-            if not (path / name).is_file():
-                raise FileNotFoundError(f"{path} is not a results folder: {name} is missing")
-        with np.load(path / "timeseries.npz") as data:
-            series = {k: data[k] for k in data.files}
-        inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
-        summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-        return cls(path, series, inputs, summary)
-
-    @property
-    def preset(self):
-        """The run's resolved preset (:class:`models.presets.Preset`)."""
-        from models.params import from_mapping
-        from models.presets import Preset
-        return from_mapping(Preset, self.inputs)
-
-    @property
-    def span_length(self) -> float:
-        return float(self.inputs["catenary"]["line"]["span_length"])
-
-    @property
-    def n_spans(self) -> int:
-        return int(self.inputs["catenary"]["line"]["n_spans"])
 
 
 def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,

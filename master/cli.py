@@ -8,11 +8,11 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any, NoReturn
 
-from master.errors import USER_MISTAKES, FmuError, UsageError
+from master import console
+from master.errors import RUN_FAILURES, USER_MISTAKES, UsageError
 
 EXIT_USAGE = 2
 
@@ -204,27 +204,6 @@ def _resolve_preset(args: argparse.Namespace):
     return preset.replace(**changes)
 
 
-def _bar(fraction: float, width: int = 30) -> str:
-    done = int(width * fraction)
-    return f"[{'#' * done}{'.' * (width - done)}]"
-
-
-def _progress(quiet: bool):
-    if quiet or not sys.stderr.isatty():
-        return None
-    start = time.perf_counter()
-
-    def show(step: int, total: int) -> None:
-        elapsed = time.perf_counter() - start
-        if elapsed < 2.0 and step < total:
-            return
-        sys.stderr.write(f"\r{_bar(step / total)} {100 * step / total:5.1f} %  {elapsed:6.1f} s")
-        if step >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-    return show
-
-
 def _solver_options(args: argparse.Namespace):
     """The solver of ``run`` and ``validate`` from their options."""
     from master.cosim import CouplingOptions
@@ -248,40 +227,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     if not options.monolithic:
         options.coupling.for_time_step(sim.time_step)       # a bad exchange period before any build or run
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
-    _, summary = run_case(preset, options=options, out=out, section=args.section, progress=_progress(args.quiet))
+    _, summary = run_case(preset, options=options, out=out, section=args.section, progress=console.progress(args.quiet))
     if args.report:
         from master.report import write_report
         write_report(out)
     if not args.quiet:
-        print(format_summary(summary, out))
+        print(console.format_summary(summary, out))
     return 0
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    import json
-
     from master import en50318
-    from master.report import write_report, write_validation_report
-    from master.run import run_case
-    from models.presets import load_preset
-    options = _solver_options(args)
-    results: dict[int, dict[str, Any]] = {}
-    for speed in en50318.SPEEDS:
-        preset = load_preset(en50318.PRESET).replace(**{"simulation.speed_kmh": float(speed)})
-        folder = args.out / str(speed)
-        _, summary = run_case(preset, options=options, out=folder, progress=_progress(False))
-        rows = en50318.check(summary, speed)
-        write_report(folder, title=f"EN 50318 reference model at {speed} km/h")
-        results[speed] = {"rows": rows, "summary": summary}
-        print(en50318.format_table(speed, rows))
-    passed = all(r["pass"] for item in results.values() for r in item["rows"])
-    (args.out / "validation.json").write_text(json.dumps(
-        {"standard": "EN 50318:2002", "preset": en50318.PRESET, "passed": passed,
-         "speeds": {str(k): v["rows"] for k, v in results.items()}}, indent=2) + "\n", encoding="utf-8")
-    report = write_validation_report(args.out, results)
-    verdict = "all quantities within their ranges" if passed else "SOME QUANTITIES OUTSIDE THEIR RANGES"
-    print(f"{verdict}; report: {report}")
-    return 0 if passed else 1
+    outcome = en50318.validate(options=_solver_options(args), out=args.out, progress=console.progress(False),
+                               show=print)
+    verdict = "all quantities within their ranges" if outcome.passed else "SOME QUANTITIES OUTSIDE THEIR RANGES"
+    print(f"{verdict}; report: {outcome.report}")
+    return 0 if outcome.passed else 1
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -291,46 +252,11 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_export_ssp(args: argparse.Namespace) -> int:
-    from master.ssp import export_ssp
+    from master.ssp import export_case
     preset = _resolve_preset(args)
-    # the FMUs read the preset from a file: a shipped name when unchanged, else the resolved TOML
-    ref = args.preset
-    from models.presets import load_preset
-    if preset != load_preset(args.preset) or Path(args.preset).suffix == ".toml":
-        toml = args.out.with_suffix(".preset.toml").resolve()
-        toml.write_text(preset.to_toml(), encoding="utf-8")
-        ref = str(toml)
-    path = export_ssp(ref, preset, args.out)
+    path, ref = export_case(preset, args.preset, args.out)
     print(f"{path} (preset {ref}; run it with a fixed step of {preset.simulation.time_step:g} s)")
     return 0
-
-
-def _sweep_progress(quiet: bool):
-    tty = sys.stderr.isatty()
-    start = time.perf_counter()
-
-    def show(done: int, total: int, row) -> None:
-        elapsed = time.perf_counter() - start
-        if row is None:
-            if done and not quiet:
-                print(f"resuming: {done} of {total} cases already done", file=sys.stderr)
-            if tty and not quiet and done < total:
-                sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases")
-                sys.stderr.flush()
-            return
-        if quiet:
-            return
-        if tty:
-            sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases  {elapsed:6.1f} s")
-            if row["status"] != "ok":
-                sys.stderr.write(f"\n  {row['case']}: FAILED: {row['error']}\n")
-            if done >= total:
-                sys.stderr.write("\n")
-        else:
-            status = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
-            sys.stderr.write(f"[{done}/{total}] {row['case']}: {status} ({elapsed:.1f} s)\n")
-        sys.stderr.flush()
-    return show
 
 
 def _check_cluster_options(args: argparse.Namespace) -> None:
@@ -358,7 +284,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UsageError("--preset: no presets given")
     cases = cross_product(presets, values, common, args.section)
     outcome = run_sweep(cases, args.out, args.workers, args.scheduler, args.build_dir,
-                        _sweep_progress(args.quiet))
+                        console.sweep_progress(args.quiet))
     n_ok = sum(1 for c in cases if outcome.table.done(c.key))
     print(f"{n_ok} of {len(cases)} cases done ({len(outcome.skipped)} from before, {len(outcome.ran)} run now "
           f"in {outcome.wall_s:.1f} s), {len(outcome.failed)} failed; table: {args.out / TABLE}")
@@ -388,12 +314,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     cfg = study.StudyConfig.create(preset=args.preset, speeds=_numbers("speeds", args.speeds) or study.SPEEDS,
                                    k_id=_numbers("kid", args.kid) or study.K_ID,
                                    duration=args.duration, exponent=args.wohler_exponent)
-    try:
-        report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
-                                       _sweep_progress(args.quiet))
-    except study.StudyError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
+    report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
+                                   console.sweep_progress(args.quiet))
     if not args.quiet:
         for row in comp:
             print(f"{row.verdict:8s} {row.topic}: paper {row.paper}; ours {row.ours}")
@@ -408,27 +330,6 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
         print(f"{name}: {path}")
     return 0
-
-
-def format_summary(summary: dict, out: Path) -> str:
-    cf = summary["contact_force"]
-    inp = summary["inputs"]
-    t = summary["timing"]
-    lo, hi = summary["analysis_section_m"]
-    slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
-    lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
-             f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
-             + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)"
-                if 'coupling' in inp else ")"),
-             f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
-             f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
-             f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
-             f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
-             f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm",
-             f"droppers that went slack: {slack} of {len(summary['droppers'])}",
-             f"wall time {t['wall_s']:.2f} s (real-time factor {t['real_time_factor']:.3f})",
-             f"results: {out}"]
-    return "\n".join(lines)
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
@@ -446,7 +347,7 @@ def main(argv: list[str] | None = None) -> int:
                     "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
                     "sweep": cmd_sweep, "study": cmd_study}
         return commands[args.command](args)
-    except FmuError as err:         # an FMU refused a step or failed: one line, status 1
+    except RUN_FAILURES as err:     # an FMU refused a step or failed, a study failed: one line, status 1
         print(f"error: {err}", file=sys.stderr)
         return 1
     except USER_MISTAKES as err:

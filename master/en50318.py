@@ -7,7 +7,15 @@ the contact loss. The reference parameters are never adjusted to land inside the
 """
 from __future__ import annotations
 
-from typing import Any
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from master.cosim import Progress
+    from master.run import SolverOptions
 
 #: quantity -> (label, unit, {speed km/h: (low, high)}); uplift in mm
 RANGES: dict[str, tuple[str, str, dict[int, tuple[float, float]]]] = {
@@ -44,3 +52,41 @@ def format_table(speed: int, rows: list[dict[str, Any]]) -> str:
         rng = f"{r['low']:g} – {r['high']:g} {r['unit']}"
         lines.append(f"  {r['label']:34s} {r['value']:9.2f}   {rng:>17s}  {'pass' if r['pass'] else 'FAIL'}")
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class ValidationOutcome:
+    """What :func:`validate` found: per speed the rows of :func:`check`, and the report's path."""
+
+    rows: dict[int, list[dict[str, Any]]]
+    report: Path
+
+    @property
+    def passed(self) -> bool:
+        return all(r["pass"] for rows in self.rows.values() for r in rows)
+
+
+def validate(*, options: SolverOptions, out: Path, progress: Progress | None = None,
+             show: Callable[[str], None] | None = None) -> ValidationOutcome:
+    """Run the reference model at every speed of the standard with ``options``, write a results
+    folder and a report per speed, ``validation.json`` and ``validation.html`` into ``out``;
+    ``show`` gets each speed's table as text."""
+    from master.report import write_report, write_validation_report
+    from master.run import run_case
+    from models.presets import load_preset
+    results: dict[int, dict[str, Any]] = {}
+    for speed in SPEEDS:
+        preset = load_preset(PRESET).replace(**{"simulation.speed_kmh": float(speed)})
+        folder = Path(out) / str(speed)
+        _, summary = run_case(preset, options=options, out=folder, progress=progress)
+        rows = check(summary, speed)
+        write_report(folder, title=f"EN 50318 reference model at {speed} km/h")
+        results[speed] = {"rows": rows, "summary": summary}
+        if show:
+            show(format_table(speed, rows))
+    outcome_rows = {speed: item["rows"] for speed, item in results.items()}
+    passed = all(r["pass"] for rows in outcome_rows.values() for r in rows)
+    (Path(out) / "validation.json").write_text(json.dumps(
+        {"standard": "EN 50318:2002", "preset": PRESET, "passed": passed,
+         "speeds": {str(k): v for k, v in outcome_rows.items()}}, indent=2) + "\n", encoding="utf-8")
+    return ValidationOutcome(outcome_rows, write_validation_report(Path(out), results))

@@ -1,9 +1,12 @@
 """The errors the tools report (light: no heavy import), and which of them are the user's mistakes.
 
 A user mistake (bad option, bad parameter, missing file, unreachable cluster) is reported by the
-command line in one line with exit status 2; an FMU that refused a step or failed, with status 1.
+command line in one line with exit status 2; an FMU that refused a step or failed, or a study that
+could not be completed, with status 1.
 """
 from __future__ import annotations
+
+from enum import IntEnum
 
 from models.params import ParameterError
 
@@ -16,6 +19,21 @@ class ClusterError(RuntimeError):
     """The Dask cluster of a sweep could not be started or reached (a user mistake: status 2)."""
 
 
+class StudyError(RuntimeError):
+    """The study could not be completed (e.g. some cases failed): status 1."""
+
+
+class FmiStatus(IntEnum):
+    """fmi2Status (FMI 2.0, section 2.1.3)."""
+
+    OK = 0
+    WARNING = 1
+    DISCARD = 2
+    ERROR = 3
+    FATAL = 4
+    PENDING = 5
+
+
 class FmuError(RuntimeError):
     """An FMI call failed; ``status`` is the FMI status, ``messages`` what the FMU logged."""
 
@@ -25,6 +43,13 @@ class FmuError(RuntimeError):
         detail = "; ".join(self.messages[-3:])
         super().__init__(f"{message}" + (f": {detail}" if detail else ""))
 
+    @property
+    def fatal(self) -> bool:
+        return self.status == FmiStatus.FATAL
+
 
 #: errors that are the user's mistakes (exit status 2)
 USER_MISTAKES: tuple[type[BaseException], ...] = (UsageError, ParameterError, ClusterError, FileNotFoundError)
+
+#: errors of a run that failed (exit status 1)
+RUN_FAILURES: tuple[type[BaseException], ...] = (FmuError, StudyError)

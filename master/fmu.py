@@ -9,6 +9,7 @@ instance is never called again.
 """
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import subprocess
@@ -18,7 +19,9 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
-from master.errors import FmuError
+from master.errors import FmiStatus, FmuError
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["FmuError", "FmuInstance", "build_fmus", "fmus_up_to_date", "DEFAULT_BUILD_DIR"]
 
@@ -85,6 +88,13 @@ def _declare_dependencies(fmu: Path) -> None:
         for name, data in items.items():
             zout.writestr(name, data)
     tmp.replace(fmu)
+
+
+def _status_name(status: int | None) -> str:
+    try:
+        return f"fmi2{FmiStatus(status).name.capitalize()}" if status is not None else "an error"
+    except ValueError:
+        return f"status {status}"
 
 
 class FmuInstance:
@@ -155,10 +165,10 @@ class FmuInstance:
         return buf
 
     def _check(self, what: str, status: int) -> None:
-        if status > 1:                                   # fmi2Discard, fmi2Error, fmi2Fatal
-            if status == 4:
+        if status > FmiStatus.WARNING:                   # fmi2Discard, fmi2Error, fmi2Fatal
+            if status == FmiStatus.FATAL:
                 self.fatal = True
-            raise FmuError(f"{self.md.modelName}: {what} returned status {status}", status, self.messages)
+            raise FmuError(f"{self.md.modelName}: {what} returned {_status_name(status)}", status, self.messages)
 
     def __exit__(self, *exc) -> None:
         self.close()
@@ -169,8 +179,9 @@ class FmuInstance:
                 if not self._terminated:
                     try:
                         self.slave.terminate()
-                    except Exception:
-                        pass
+                    except Exception as err:              # closing goes on: the instance is freed
+                        _log.warning("%s: fmi2Terminate failed while closing: %s; %s", self.md.modelName, err,
+                                     "; ".join(self.messages[-3:]))
                 self.slave.freeInstance()               # also releases fmpy's handle
                 self._release_handle()
         finally:
@@ -194,9 +205,10 @@ class FmuInstance:
             return fn(*args)
         except FMICallException as err:
             status = getattr(err, "status", None)
-            if status == 4:
+            if status == FmiStatus.FATAL:
                 self.fatal = True
-            raise FmuError(f"{self.md.modelName}: {what} returned status {status}", status, self.messages) from None
+            raise FmuError(f"{self.md.modelName}: {what} returned {_status_name(status)}", status,
+                           self.messages) from None
 
     def set(self, **values) -> None:
         for name, value in values.items():
@@ -247,7 +259,7 @@ class FmuInstance:
 
     def do_step(self, t: float, h: float) -> None:
         status = self._do_step(self.slave.component, t, h, 1)
-        if status > 1:
+        if status > FmiStatus.WARNING:
             self._check(f"doStep at t = {t:g} s", status)
 
     def get_state(self):

@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from master.analysis import CUTOFF_HZ, ResultsFolder, lowpass
+from master.analysis import CUTOFF_HZ, lowpass
 from master.html import page, pyplot, save_figure, table
+from master.results import ResultsFolder
 
 
 def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:

@@ -6,7 +6,8 @@
     timeseries.npz   every series: the above plus each dropper's force, uplift and load at each
                      support, slack-dropper count
 
-The folder is written to a temporary sibling and moved into place at the end, so an interrupted or
+:func:`write_results` writes it, :class:`ResultsFolder` reads it back. The folder is written to a
+temporary sibling and moved into place at the end, so an interrupted or
 failed write never leaves a half-written folder behind.
 """
 from __future__ import annotations
@@ -16,6 +17,8 @@ import json
 import os
 import shutil
 import tempfile
+import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -78,3 +81,40 @@ def write_results(result: RunResult, out: Path, *, section: tuple[float, float] 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return summary
+
+
+@dataclass
+class ResultsFolder:
+    """A results folder read back: the arrays of timeseries.npz, the resolved inputs, the summary."""
+
+    path: Path
+    series: dict[str, np.ndarray]
+    inputs: dict[str, Any]
+    summary: dict[str, Any]
+
+    @classmethod
+    def load(cls, path: str | Path) -> ResultsFolder:
+        path = Path(path)
+        for name in ("timeseries.npz", "inputs.toml", "summary.json"):
+            if not (path / name).is_file():
+                raise FileNotFoundError(f"{path} is not a results folder: {name} is missing")
+        with np.load(path / "timeseries.npz") as data:
+            series = {k: data[k] for k in data.files}
+        inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
+        summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+        return cls(path, series, inputs, summary)
+
+    @property
+    def preset(self):
+        """The run's resolved preset (:class:`models.presets.Preset`)."""
+        from models.params import from_mapping
+        from models.presets import Preset
+        return from_mapping(Preset, self.inputs)
+
+    @property
+    def span_length(self) -> float:
+        return float(self.inputs["catenary"]["line"]["span_length"])
+
+    @property
+    def n_spans(self) -> int:
+        return int(self.inputs["catenary"]["line"]["n_spans"])

@@ -100,3 +100,17 @@ def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEF
             z.write(fmus[fmu], f"resources/{fmu}.fmu")
     tmp.replace(out)
     return out
+
+
+def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:
+    """Export ``preset`` (given on the command line as ``preset_arg``, then changed) to ``out``. The
+    FMUs read the preset from a file: the shipped name when unchanged, else the resolved preset
+    written beside the SSP file (``NAME.preset.toml``). Returns the SSP path and the preset reference."""
+    from models.presets import load_preset
+    ref = preset_arg
+    if preset != load_preset(preset_arg) or Path(preset_arg).suffix == ".toml":
+        toml = Path(out).with_suffix(".preset.toml").resolve()
+        toml.parent.mkdir(parents=True, exist_ok=True)
+        toml.write_text(preset.to_toml(), encoding="utf-8")
+        ref = str(toml)
+    return export_ssp(ref, preset, out, build_dir), ref

@@ -4,14 +4,17 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 from master import fatigue
+from master.errors import StudyError  # noqa: F401  (raised by the study, re-exported here)
 from master.sweep import Case
+from models.catenary.droppers import DROPPER_MODELS
 from models.params import ParameterError
 
-Model = Literal["rod", "beam", "spring"]
-MODELS: tuple[Model, ...] = ("rod", "beam", "spring")
+Model = str
+#: the dropper models compared (the registry's: rod first, the reference of every difference)
+MODELS: tuple[Model, ...] = tuple(DROPPER_MODELS)
 SPEEDS = (250.0, 300.0, 350.0, 400.0)
 K_NAME = "catenary.droppers.spring_stiffness"
 #: spring stiffnesses of the k_id study, N/m (the paper's Figure 8 spans about 1000–3000 kN/m)
@@ -31,10 +34,6 @@ PAPER_CPU = {("rod", 250.0): 1434.0, ("beam", 250.0): 2533.0, ("rod", 300.0): 14
 
 #: a case of the study: (dropper model, speed in km/h, k_id in N/m or None for the preset's)
 CaseKey = tuple[Model, float, "float | None"]
-
-
-class StudyError(RuntimeError):
-    """The study could not be completed (e.g. some cases failed)."""
 
 
 @dataclass(frozen=True)

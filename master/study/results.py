@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from master import fatigue
-from master.analysis import ResultsFolder, lowpass
+from master.analysis import lowpass
+from master.results import ResultsFolder
 from master.study.config import (
     MIDDLE,
     MIN_RANGE,

@@ -32,6 +32,11 @@ from models.catenary.assembly import assemble_matrix, assemble_vector
 from models.catenary.elements import beam_bending_stiffness, beam_geometric_stiffness, beam_uniform_load
 from models.catenary.geometry import Stations
 from models.catenary.params import CatenaryParams, WireParams
+from models.params import ParameterError
+
+
+class ShapeError(RuntimeError):
+    """The static shape finding did not converge."""
 
 
 @dataclass(frozen=True)
@@ -121,10 +126,11 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         if converged:
             break
     else:  # pragma: no cover - the dropper weight is a small correction; this does not happen
-        raise RuntimeError("static shape finding did not converge")
+        raise ShapeError("static shape finding did not converge")
     if np.any(length <= 0):
-        raise ValueError(f"encumbrance {line.encumbrance} m is too small: the messenger sags below the "
-                         f"contact wire (shortest dropper {length.min():.3f} m)")
+        raise ParameterError("catenary.line.encumbrance", line.encumbrance,
+                             f"too small: the messenger sags below the contact wire (shortest dropper "
+                             f"{length.min():.3f} m)")
 
     weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
     weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g

@@ -44,6 +44,10 @@ def test_cli_run_through_the_fmus(tmp_path):
     (["run", "--exchange-period", "0.0013"], "exchange_period"),
     (["run", "--speed", "2000"], "simulation.duration"),
     (["run", "--monolithic", "--coupling", "jacobi"], "--monolithic"),
+    (["run", "--monolithic", "--preset", "en50318-2002", "--set", "catenary.line.encumbrance=0.3"],
+     "catenary.line.encumbrance"),
+    (["run", "--exchange-period", "nan"], "exchange_period"),
+    (["run", "--iterations", "-2"], "--iterations"),
 ])
 def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
     proc = _cli(*args, cwd=tmp_path)

@@ -8,7 +8,6 @@ import pytest
 
 from master import en50318
 from master.analysis import (
-    ResultsFolder,
     analyze,
     contact_statistics,
     default_section,
@@ -16,6 +15,7 @@ from master.analysis import (
     lowpass,
     span_statistics,
 )
+from master.results import ResultsFolder
 from models.presets import load_preset
 
 DT = 5e-4

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from master import fatigue
-from master.analysis import ResultsFolder, lowpass
+from master.analysis import lowpass
+from master.results import ResultsFolder
 from tests.helpers import ROOT
 
 

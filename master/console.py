@@ -1,0 +1,88 @@
+"""What the command line shows while it works: progress bars and the summary of a run (stderr for
+progress, stdout for results; nothing when quiet or not on a terminal)."""
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ProgressBar = Callable[[int, int], None]
+
+
+def _bar(fraction: float, width: int = 30) -> str:
+    done = int(width * fraction)
+    return f"[{'#' * done}{'.' * (width - done)}]"
+
+
+def progress(quiet: bool) -> ProgressBar | None:
+    """A progress bar on stderr for ``progress(step, total)`` callbacks (None when quiet or not a terminal)."""
+    if quiet or not sys.stderr.isatty():
+        return None
+    start = time.perf_counter()
+
+    def show(step: int, total: int) -> None:
+        elapsed = time.perf_counter() - start
+        if elapsed < 2.0 and step < total:
+            return
+        sys.stderr.write(f"\r{_bar(step / total)} {100 * step / total:5.1f} %  {elapsed:6.1f} s")
+        if step >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+
+def sweep_progress(quiet: bool) -> Callable[[int, int, Any], None]:
+    """The progress of a sweep or study: one line per finished case, or a bar on a terminal."""
+    tty = sys.stderr.isatty()
+    start = time.perf_counter()
+
+    def show(done: int, total: int, row: Any) -> None:
+        elapsed = time.perf_counter() - start
+        if row is None:
+            if done and not quiet:
+                print(f"resuming: {done} of {total} cases already done", file=sys.stderr)
+            if tty and not quiet and done < total:
+                sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases")
+                sys.stderr.flush()
+            return
+        if quiet:
+            return
+        if tty:
+            sys.stderr.write(f"\r{_bar(done / total)} {done}/{total} cases  {elapsed:6.1f} s")
+            if row["status"] != "ok":
+                sys.stderr.write(f"\n  {row['case']}: FAILED: {row['error']}\n")
+            if done >= total:
+                sys.stderr.write("\n")
+        else:
+            status = "ok" if row["status"] == "ok" else f"FAILED: {row['error']}"
+            sys.stderr.write(f"[{done}/{total}] {row['case']}: {status} ({elapsed:.1f} s)\n")
+        sys.stderr.flush()
+    return show
+
+
+
+def format_summary(summary: dict[str, Any], out: Path) -> str:
+    """The lines ``run`` prints: the case, the contact-force statistics, uplift, droppers, timing."""
+    cf = summary["contact_force"]
+    inp = summary["inputs"]
+    t = summary["timing"]
+    lo, hi = summary["analysis_section_m"]
+    slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
+    lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
+             f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
+             + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)"
+                if 'coupling' in inp else ")"),
+             f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
+             f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
+             f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
+             f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
+             f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm",
+             f"droppers that went slack: {slack} of {len(summary['droppers'])}",
+             f"wall time {t['wall_s']:.2f} s (real-time factor {t['real_time_factor']:.3f})",
+             f"results: {out}"]
+    return "\n".join(lines)
+
+

@@ -1,0 +1,228 @@
+"""The :class:`Preset` record (everything one run needs), its loader from shipped names or TOML
+files, and its TOML writer."""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from models.catenary.params import CatenaryParams, check_dropper_model
+from models.pantograph.params import PantographParams
+from models.params import (
+    ParameterError,
+    check_non_negative,
+    check_positive,
+    check_range,
+    from_mapping,
+    replace_path,
+    to_mapping,
+)
+from models.timegrid import whole_multiple
+
+_PACKAGE = "models.presets"      # where the *.toml files are
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """A run: dropper_model (rod|beam|spring), speed_kmh (km/h), duration (s; None runs until the
+    pantograph reaches the last support), time_step (s), start_position of the pantograph (m),
+    rho_inf (spectral radius at infinite frequency of the generalized-α integrator, 1 = no
+    numerical dissipation), output_step (s; None records every step)."""
+
+    speed_kmh: float
+    dropper_model: str = "rod"
+    duration: float | None = None
+    time_step: float = 5.0e-4
+    start_position: float = 0.0
+    rho_inf: float = 0.9
+    output_step: float | None = None
+
+    def __post_init__(self) -> None:
+        check_dropper_model(self.dropper_model)
+        check_positive("speed_kmh", self.speed_kmh)
+        if self.duration is not None:
+            check_positive("duration", self.duration)
+        check_range("time_step", self.time_step, 1e-6, 0.05)
+        check_non_negative("start_position", self.start_position)
+        check_range("rho_inf", self.rho_inf, 0.0, 1.0)
+        if self.output_step is not None:
+            check_positive("output_step", self.output_step)
+            whole_multiple("output_step", self.output_step, self.time_step, "time_step")
+
+    @property
+    def speed(self) -> float:
+        """Train speed, m/s."""
+        return self.speed_kmh / 3.6
+
+
+@dataclass(frozen=True)
+class PresetInfo:
+    name: str = "custom"
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Everything one run needs."""
+
+    catenary: CatenaryParams
+    pantograph: PantographParams
+    simulation: SimulationParams
+    preset: PresetInfo = PresetInfo()
+    assumed: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        length = self.catenary.line.length
+        sim = self.simulation
+        if sim.start_position >= length:
+            raise ParameterError("simulation.start_position", sim.start_position,
+                                 f"must lie on the line [0, {length}) m")
+        end = sim.start_position + sim.speed * self.duration
+        if end > length * (1 + 1e-12):
+            raise ParameterError("simulation.duration", sim.duration,
+                                 f"the pantograph would leave the {length} m line (reaches {end:.1f} m)")
+        for key in self.assumed:
+            try:
+                _lookup(self, key)
+            except (AttributeError, KeyError):
+                raise ParameterError(f"assumed.{key}", self.assumed[key], "names no parameter") from None
+
+    @property
+    def name(self) -> str:
+        return self.preset.name
+
+    @property
+    def duration(self) -> float:
+        """Simulated time, s: the given duration, or until the pantograph reaches the last support."""
+        sim = self.simulation
+        if sim.duration is not None:
+            return sim.duration
+        return (self.catenary.line.length - sim.start_position) / sim.speed
+
+    def replace(self, **dotted: Any) -> Preset:
+        """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``."""
+        out = self
+        for key, value in dotted.items():
+            out = replace_path(out, key, value)
+        return out
+
+    def with_dropper_model(self, name: str) -> Preset:
+        """A copy with another dropper model (:data:`models.catenary.droppers.DROPPER_MODELS`)."""
+        return self.replace(**{"simulation.dropper_model": name})
+
+    def with_overrides(self, text: str) -> Preset:
+        """A copy changed by ``name = value`` TOML lines with dotted names (the FMUs' ``overrides``
+        parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused."""
+        return self.replace(**parse_overrides(text))
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_mapping(self)
+
+    def to_toml(self) -> str:
+        """The resolved preset as TOML text (readable back by :func:`load_preset`)."""
+        return _dump_toml(self.to_dict())
+
+
+def _lookup(record: Any, dotted: str) -> Any:
+    for part in dotted.split("."):
+        record = getattr(record, part)
+    return record
+
+
+def check_parameter_name(preset: Preset, dotted: str) -> None:
+    """Raise ParameterError unless ``dotted`` names a parameter of ``preset``."""
+    try:
+        _lookup(preset, dotted)
+    except AttributeError:
+        raise ParameterError(dotted, None, "unknown parameter") from None
+
+
+def parse_overrides(text: str) -> dict[str, Any]:
+    """Dotted name -> value of ``name = value`` TOML lines (tables flattened to dotted names)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError("overrides", text, f"not valid TOML lines (name = value): {err}") from None
+    out: dict[str, Any] = {}
+
+    def flatten(prefix: str, table: dict[str, Any]) -> None:
+        for key, value in table.items():
+            name = f"{prefix}{key}"
+            if isinstance(value, dict):
+                flatten(name + ".", value)
+            else:
+                out[name] = value
+    flatten("", data)
+    return out
+
+
+def available_presets() -> list[str]:
+    """Names of the presets shipped with the package."""
+    return sorted(p.name[:-5] for p in resources.files(_PACKAGE).iterdir() if p.name.endswith(".toml"))
+
+
+def preset_text(name_or_path: str | Path) -> str:
+    """The TOML text of a shipped preset (by name) or of a preset file (by path)."""
+    text_source = str(name_or_path)
+    if text_source.endswith(".toml") or "/" in text_source or Path(text_source).exists():
+        path = Path(text_source)
+        if not path.is_file():
+            raise ParameterError("preset", text_source, "no such file")
+        try:
+            return path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise ParameterError("preset", text_source, "not UTF-8 text") from None
+        except OSError as err:
+            raise ParameterError("preset", text_source, f"cannot be read ({err.strerror})") from None
+    names = available_presets()
+    if text_source not in names:
+        raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
+    return resources.files(_PACKAGE).joinpath(text_source + ".toml").read_text(encoding="utf-8")
+
+
+def load_preset(name_or_path: str | Path) -> Preset:
+    """Load a shipped preset by name (``en50318-2002``) or a TOML file by path."""
+    return preset_from_text(preset_text(name_or_path), str(name_or_path))
+
+
+def preset_from_text(text: str, text_source: str = "preset") -> Preset:
+    """A preset from its TOML text (``text_source`` names it in errors)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError("preset", text_source, f"not valid TOML: {err}") from None
+    return from_mapping(Preset, data)
+
+
+def _dump_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_dump_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def _dump_toml(data: dict[str, Any], prefix: str = "") -> str:
+    lines: list[str] = []
+    tables = []
+    for key, value in data.items():
+        if isinstance(value, dict):
+            tables.append((key, value))
+        else:
+            lines.append(f"{key} = {_dump_value(value)}")
+    out = ""
+    if lines:
+        out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
+    for key, value in tables:
+        name = f"{prefix}.{key}" if prefix else key
+        if all(not isinstance(v, dict) for v in value.values()) and key == "assumed" and not prefix:
+            out += f"[{name}]\n" + "\n".join(f"{_dump_value(k)} = {_dump_value(v)}" for k, v in value.items()) + "\n\n"
+        else:
+            out += _dump_toml(value, name)
+    return out

@@ -20,7 +20,7 @@ import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol, get_args
+from typing import Any, Generic, Literal, Protocol, TypeVar, get_args
 
 import numpy as np
 
@@ -116,7 +116,25 @@ class Vehicle:
 
 # ---- in-process ports ---------------------------------------------------------------------------
 
-class DirectCatenary:
+SlaveT = TypeVar("SlaveT", CatenarySlave, PantographSlave)
+
+
+class _DirectPort(Generic[SlaveT]):
+    """State save/restore of a port around an in-process slave (``self.slave``)."""
+
+    slave: SlaveT
+
+    def get_state(self) -> Any:
+        return self.slave.get_state()
+
+    def set_state(self, state: Any) -> None:
+        self.slave.set_state(state)
+
+    def free_state(self, state: Any) -> None:
+        pass
+
+
+class DirectCatenary(_DirectPort[CatenarySlave]):
     """A :class:`CatenarySlave` behind the port protocol (no FMI), started against ``head``."""
 
     def __init__(self, slave: CatenarySlave, head: StaticHead | None):
@@ -132,17 +150,8 @@ class DirectCatenary:
     def outputs(self) -> WireSignals:
         return self.slave.outputs()
 
-    def get_state(self) -> Any:
-        return self.slave.get_state()
 
-    def set_state(self, state: Any) -> None:
-        self.slave.set_state(state)
-
-    def free_state(self, state: Any) -> None:
-        pass
-
-
-class DirectPantograph:
+class DirectPantograph(_DirectPort[PantographSlave]):
     """A :class:`PantographSlave` behind the port protocol (no FMI)."""
 
     def __init__(self, slave: PantographSlave):
@@ -157,15 +166,6 @@ class DirectPantograph:
 
     def outputs(self) -> HeadSignals:
         return self.slave.outputs()
-
-    def get_state(self) -> Any:
-        return self.slave.get_state()
-
-    def set_state(self, state: Any) -> None:
-        self.slave.set_state(state)
-
-    def free_state(self, state: Any) -> None:
-        pass
 
 
 def preset_static_head(preset: Preset) -> StaticHead:

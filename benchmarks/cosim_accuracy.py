@@ -4,7 +4,9 @@
 
 Reference: the monolithic solver at the preset's time step. Rows:
 - implicit, Gauss–Seidel / Jacobi: internal step = exchange period h, the pantograph solves the
-  contact against the catenary's affine next-step model;
+  contact against the catenary's affine next-step model; the Jacobi catenary takes the force
+  extrapolated linearly from the last two exchanges, or ("force held") the force of t_n, as
+  fixed-step importers such as libcosim give it;
 - explicit, Gauss–Seidel: internal step = the preset's, h = k internal steps, the pantograph sees the
   wire extrapolated from its exchanged height and velocity.
 Prints a markdown table of relative differences of the 0–20 Hz contact-force statistics over the
@@ -76,6 +78,8 @@ def main() -> None:
         h = h_ms * 1e-3
         row("implicit, Gauss–Seidel", h, CouplingOptions(exchange_period=h))
         row("implicit, Jacobi", h, CouplingOptions(exchange_period=h, coupling="jacobi"))
+        row("implicit, Jacobi, force held", h, CouplingOptions(exchange_period=h, coupling="jacobi",
+                                                               extrapolate=False))
         if h >= dt - 1e-12 and abs(round(h / dt) * dt - h) < 1e-9:
             row("explicit, Gauss–Seidel", dt, CouplingOptions(exchange_period=h, explicit=True))
     write_json(args.json, module_name(__file__), results)

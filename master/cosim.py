@@ -188,6 +188,9 @@ PANTOGRAPH_INPUTS = record_names(PantographInputs)
 HEAD_OUTPUTS = record_names(HeadSignals)
 assert set(CATENARY_INPUTS) <= set(CATENARY.names("input")) and set(WIRE_OUTPUTS) <= set(CATENARY.names("output"))
 assert set(PANTOGRAPH_INPUTS) <= set(PANTOGRAPH.names("input")) and set(HEAD_OUTPUTS) <= set(PANTOGRAPH.names("output"))
+assert CATENARY_INPUTS == ["position", "speed", "contact_force"]          # the order FmuCatenary.step sends
+assert PANTOGRAPH_INPUTS == ["wire_height", "wire_velocity", "predicted_height", "wire_compliance",
+                             "base_displacement", "base_velocity", "speed"]     # and FmuPantograph.step
 
 
 def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = ""
@@ -231,7 +234,7 @@ class FmuCatenary(_FmuPort):
         self.fmu.setup(self.parameters, {"position": position, "speed": speed})
 
     def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
-        self.fmu.set_reals_by_ref(self._in, [float(inputs.position), float(inputs.speed), float(inputs.contact_force)])
+        self.fmu.set_reals_by_ref(self._in, [inputs.position, inputs.speed, inputs.contact_force])
         self.fmu.do_step(t, h)
 
     def outputs(self) -> WireSignals:
@@ -250,7 +253,9 @@ class FmuPantograph(_FmuPort):
         self.fmu.setup(self.parameters, dataclasses.asdict(inputs))
 
     def step(self, t: float, h: float, inputs: PantographInputs) -> None:
-        self.fmu.set_reals_by_ref(self._in, [float(getattr(inputs, n)) for n in PANTOGRAPH_INPUTS])
+        i = inputs                                   # in the order of PANTOGRAPH_INPUTS (checked below)
+        self.fmu.set_reals_by_ref(self._in, [i.wire_height, i.wire_velocity, i.predicted_height, i.wire_compliance,
+                                             i.base_displacement, i.base_velocity, i.speed])
         self.fmu.do_step(t, h)
 
     def outputs(self) -> HeadSignals:

@@ -30,13 +30,16 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
         self.contact_force, self.head_height = out.contact_force, out.head_height
 
     def _inputs(self):
-        from models.interface import PantographInputs
-        return PantographInputs(*(getattr(self, name) for name in record_names(PantographInputs)))
+        return self._record(self.wire_height, self.wire_velocity, self.predicted_height, self.wire_compliance,
+                            self.base_displacement, self.base_velocity, self.speed)
 
     def exit_initialization_mode(self):
         try:
             from models.coupling.slaves import PantographSlave
-            from models.interface import BaseMotion
+            from models.interface import BaseMotion, PantographInputs
+            if record_names(PantographInputs) != PANTOGRAPH.names("input"):
+                raise RuntimeError("the inputs of the pantograph FMU and of its slave differ")
+            self._record = PantographInputs
             from models.presets import load_preset
             preset = load_preset(self.preset).with_overrides(self.overrides)
             sim = preset.simulation

@@ -25,9 +25,8 @@ height from a prediction without finishing the step. The refactorizing check of 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Protocol, TypeVar
+from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -45,10 +44,10 @@ def _extension(vec: np.ndarray, dofs: np.ndarray, signs: np.ndarray) -> np.ndarr
     return vec[..., dofs[:, 0]] * signs[:, 0] + vec[..., dofs[:, 1]] * signs[:, 1]
 
 
-@dataclass(frozen=True, slots=True)
-class StepPrediction:
+class StepPrediction(NamedTuple):
     """The first phase of a step to t_{n+1} (:meth:`CatenaryStepper.predict`), taken by one
-    finishing call: its ``x_free`` array becomes the new state in place.
+    finishing call: its ``x_free`` array becomes the new state in place. (An immutable named tuple:
+    made every step, it is four times cheaper to build than a frozen dataclass.)
 
     position: pantograph position at t_{n+1}, m; x_free: DOF vector at t_{n+1} with no contact
     force and the piecewise-linear elements in their state at t_n; shape, load_dofs, shape_kept:

@@ -12,12 +12,10 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
-
 from models.catenary.model import CatenaryModel
 from models.catenary.reference import ReferenceStepper
 from models.catenary.stepper import CatenaryStepper, Stepper
-from models.coupling.record import CatenaryProbe, Recorder, RunInfo, RunResult
+from models.coupling.record import CatenaryProbe, RunInfo, RunResult
 from models.coupling.start import PantographStatics, static_equilibrium
 from models.integrators import GeneralizedAlpha
 from models.pantograph.model import PantographModel, PantographStepper
@@ -65,14 +63,12 @@ class MonolithicSolver:
         cs, ps = self.cat_step, self.pan_step
         k_n = self.preset.pantograph.contact_stiffness
         n_out = self.n_steps // self.output_every + 1
-        probe = CatenaryProbe(self.catenary, capacity=n_out)
-        heads = Recorder(np.dtype([("head_height", "f8")]), capacity=n_out)
+        probe = CatenaryProbe(self.catenary, capacity=n_out, head_height=True)
 
         wall0 = time.perf_counter()
         self.start()
         x0, v = sim.start_position, sim.speed
-        probe.record(cs, 0.0, x0)
-        heads.append((ps.q[0],))
+        probe.record(cs, 0.0, x0, ps.q[0])
         if observe:
             observe(0)
         load = self.statics.load                      # constant speed, no roof motion
@@ -84,13 +80,13 @@ class MonolithicSolver:
             force = cs.solve_penalty(cs.predict(xp), head_free, ps.compliance, k_n)
             ps.finish(force)
             if (n + 1) % self.output_every == 0:
-                probe.record(cs, t1, xp)
-                heads.append((ps.q[0],))
+                probe.record(cs, t1, xp, ps.q[0])
             if observe:
                 observe(n + 1)
             if progress and (n + 1) % report_every == 0:
                 progress(n + 1, self.n_steps)
         wall = time.perf_counter() - wall0
-        return RunResult.assemble(self.preset, head_height=heads.rows["head_height"], catenary_rows=probe.recorder.rows,
+        rows = probe.recorder.rows
+        return RunResult.assemble(self.preset, head_height=rows["head_height"], catenary_rows=rows,
                                   layout=probe.layout, wall_time=wall,
                                   info=RunInfo("monolithic", self.dt, self.n_steps))

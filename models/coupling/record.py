@@ -76,7 +76,9 @@ class CatenaryProbe:
     every dropper's tension (N), the contact wire's rise at every interior registration point (m)
     and every messenger support's load (N)."""
 
-    def __init__(self, model: CatenaryModel, capacity: int = 1024):
+    def __init__(self, model: CatenaryModel, capacity: int = 1024, *, head_height: bool = False):
+        """``head_height``: also record the pantograph head height (m, a last column given to
+        :meth:`record`), as the monolithic solver does."""
         bl = model.bilinear
         self.droppers = np.flatnonzero(bl.kind == DROPPER)
         self.supports = np.flatnonzero(bl.kind == SUPPORT)
@@ -85,17 +87,19 @@ class CatenaryProbe:
         nd, ns = self.droppers.size, self.supports.size
         self.dtype = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force", "f8"), ("wire_height", "f8"),
                                ("slack_droppers", "i4"), ("dropper_force", "f8", (nd,)),
-                               ("support_uplift", "f8", (ns,)), ("support_force", "f8", (ns,))])
+                               ("support_uplift", "f8", (ns,)), ("support_force", "f8", (ns,))]
+                              + ([("head_height", "f8")] if head_height else []))
         self.recorder = Recorder(self.dtype, capacity)
 
     def slack_droppers(self, stepper: Stepper[Any]) -> int:
         return int(np.count_nonzero(stepper.lam[self.droppers] > 0))
 
-    def record(self, stepper: Stepper[Any], time: float, position: float) -> None:
+    def record(self, stepper: Stepper[Any], time: float, position: float, *extra: float) -> None:
         forces = stepper.element_forces()
+        drop = self.droppers
         self.recorder.append((time, position, stepper.contact_force, stepper.contact_wire_height,
-                              self.slack_droppers(stepper), forces[self.droppers],
-                              stepper.x[self.registration], forces[self.supports]))
+                              int(np.count_nonzero(stepper.lam[drop] > 0)), forces[drop],
+                              stepper.x[self.registration], forces[self.supports], *extra))
 
     def write(self, path: Path) -> Path:
         """Write the rows and the layout to ``path`` (.npz), through a temporary file."""

@@ -1,11 +1,9 @@
 """The fast catenary stepper with linear droppers and supports and no contact force is the plain
 generalized-α integrator of M, C, K: the same trajectory as LinearIntegrator to round-off."""
-import dataclasses
-
 import numpy as np
 
 from models.catenary.model import CatenaryModel
-from models.catenary.stepper import CatenaryStepper
+from models.catenary.stepper import CatenaryStepper, StepPrediction
 from models.integrators import GeneralizedAlpha, LinearIntegrator
 from tests.helpers import short_line
 
@@ -35,4 +33,4 @@ def test_fast_stepper_without_switching_elements_equals_the_linear_integrator():
         worst = max(worst, float(np.abs(fast.x - linear.x).max() / np.abs(linear.x).max()))
     assert worst < 1e-12
     assert np.abs(linear.x - x0).max() > 1e-4                          # the wires did move
-    assert dataclasses.is_dataclass(fast.predict(position))            # the two-phase protocol's record
+    assert isinstance(fast.predict(position), StepPrediction)          # the two-phase protocol's record

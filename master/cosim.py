@@ -100,6 +100,9 @@ class PantographPort(Protocol):
     def free_state(self, state: Any) -> None: ...
 
 
+NO_BASE_MOTION = BaseMotion(0.0, 0.0)
+
+
 @dataclass(frozen=True)
 class Vehicle:
     """Constant speed (m/s) from a start position (m), no roof motion."""
@@ -111,7 +114,7 @@ class Vehicle:
         return self.start + self.speed * t
 
     def base(self, t: float) -> BaseMotion:
-        return BaseMotion(0.0, 0.0)
+        return NO_BASE_MOTION
 
 
 # ---- in-process ports ---------------------------------------------------------------------------
@@ -188,9 +191,6 @@ PANTOGRAPH_INPUTS = record_names(PantographInputs)
 HEAD_OUTPUTS = record_names(HeadSignals)
 assert set(CATENARY_INPUTS) <= set(CATENARY.names("input")) and set(WIRE_OUTPUTS) <= set(CATENARY.names("output"))
 assert set(PANTOGRAPH_INPUTS) <= set(PANTOGRAPH.names("input")) and set(HEAD_OUTPUTS) <= set(PANTOGRAPH.names("output"))
-assert CATENARY_INPUTS == ["position", "speed", "contact_force"]          # the order FmuCatenary.step sends
-assert PANTOGRAPH_INPUTS == ["wire_height", "wire_velocity", "predicted_height", "wire_compliance",
-                             "base_displacement", "base_velocity", "speed"]     # and FmuPantograph.step
 
 
 def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = ""
@@ -234,7 +234,7 @@ class FmuCatenary(_FmuPort):
         self.fmu.setup(self.parameters, {"position": position, "speed": speed})
 
     def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
-        self.fmu.set_reals_by_ref(self._in, [inputs.position, inputs.speed, inputs.contact_force])
+        self.fmu.set_reals_by_ref(self._in, inputs)          # a named tuple in the order of CATENARY_INPUTS
         self.fmu.do_step(t, h)
 
     def outputs(self) -> WireSignals:
@@ -250,12 +250,10 @@ class FmuPantograph(_FmuPort):
         self._out = instance.refs(HEAD_OUTPUTS)
 
     def initialize(self, inputs: PantographInputs) -> None:
-        self.fmu.setup(self.parameters, dataclasses.asdict(inputs))
+        self.fmu.setup(self.parameters, inputs._asdict())
 
     def step(self, t: float, h: float, inputs: PantographInputs) -> None:
-        i = inputs                                   # in the order of PANTOGRAPH_INPUTS (checked below)
-        self.fmu.set_reals_by_ref(self._in, [i.wire_height, i.wire_velocity, i.predicted_height, i.wire_compliance,
-                                             i.base_displacement, i.base_velocity, i.speed])
+        self.fmu.set_reals_by_ref(self._in, inputs)          # a named tuple in the order of PANTOGRAPH_INPUTS
         self.fmu.do_step(t, h)
 
     def outputs(self) -> HeadSignals:
@@ -330,8 +328,7 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
                 catenary.set_state(states[0])
                 pantograph.set_state(states[1])
                 # the wire over the step from the previous pass: linear from t_n to its t_{n+1} height
-                step_wire = dataclasses.replace(step_wire,
-                                                wire_velocity=(new_wire.wire_height - wire.wire_height) / h)
+                step_wire = step_wire._replace(wire_velocity=(new_wire.wire_height - wire.wire_height) / h)
             if gauss_seidel or it:
                 pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
                 new_pan = pantograph.outputs()

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -232,7 +233,7 @@ class FmuInstance:
                 raise FmuError(f"{self.md.modelName} has no Real variable {n!r}")
         return [self.vr[n] for n in names]
 
-    def set_reals_by_ref(self, refs: list[int], values: list[float]) -> None:
+    def set_reals_by_ref(self, refs: list[int], values: Sequence[float]) -> None:
         vr, buf = self._buffers(refs)
         buf[:] = values
         self._check("setReal", self._set_real(self.slave.component, vr, len(refs), buf))

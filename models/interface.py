@@ -2,9 +2,10 @@
 
 Three units take part in a run: the **catenary** (FE model of the wires and droppers), the
 **pantograph** (lumped-mass chain with the penalty contact) and a **vehicle** (the pantograph's
-position along the line, and the car-roof motion). Each exchange is a frozen record whose field
-names are the FMU variable names (:class:`CatenaryInputs`, :class:`WireSignals`,
-:class:`PantographInputs`, :class:`HeadSignals`); the field metadata carry unit and meaning.
+position along the line, and the car-roof motion). Each exchange is an immutable record (a named
+tuple: they are made at every exchange) whose field names are the FMU variable names
+(:class:`CatenaryInputs`, :class:`WireSignals`, :class:`PantographInputs`, :class:`HeadSignals`);
+the fields' annotations carry unit and meaning (:class:`Signal`).
 :data:`UNITS` adds the parameters and the monitoring outputs of each FMU.
 
 Everything that names a co-simulation variable is generated from here: the FMU variable
@@ -13,62 +14,62 @@ connections (:mod:`master.ssp`) and the variable tables of the README (a test co
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
-from typing import Literal
+from dataclasses import dataclass
+from typing import Annotated, Literal, NamedTuple, get_type_hints
 
 Causality = Literal["parameter", "input", "output"]
 VariableType = Literal["Real", "Integer", "Boolean", "String"]
 
 
-def _signal(unit: str, description: str) -> float:
-    """A record field of an exchanged Real signal (unit and meaning in the metadata)."""
-    return field(metadata={"unit": unit, "description": description})
+@dataclass(frozen=True)
+class Signal:
+    """Unit and meaning of an exchanged Real signal: the annotation of a record field,
+    ``Annotated[float, Signal(unit, description)]``."""
+
+    unit: str
+    description: str
 
 
-@dataclass(frozen=True, slots=True)
-class CatenaryInputs:
+class CatenaryInputs(NamedTuple):
     """What the catenary takes at each communication point (held over the step)."""
 
-    position: float = _signal("m", "pantograph position along the line at the start of the step")
-    speed: float = _signal("m/s", "pantograph speed along the line")
-    contact_force: float = _signal("N", "upward contact force on the contact wire, held over the step")
+    position: Annotated[float, Signal("m", "pantograph position along the line at the start of the step")]
+    speed: Annotated[float, Signal("m/s", "pantograph speed along the line")]
+    contact_force: Annotated[float, Signal("N", "upward contact force on the contact wire, held over the step")]
 
 
-@dataclass(frozen=True, slots=True)
-class WireSignals:
+class WireSignals(NamedTuple):
     """What the catenary gives at each communication point: the contact wire at the pantograph and
     the affine model of its height at the end of the next step,
     ``height(t + h) = predicted_height + wire_compliance · F`` (compliance 0: explicit coupling)."""
 
-    wire_height: float = _signal("m", "contact wire height at the pantograph, above its support height")
-    wire_velocity: float = _signal("m/s", "vertical velocity of the contact wire at the pantograph")
-    predicted_height: float = _signal("m", "next-step wire height with no contact force")
-    wire_compliance: float = _signal("m/N", "next-step rise of the wire per newton of contact force")
+    wire_height: Annotated[float, Signal("m", "contact wire height at the pantograph, above its support height")]
+    wire_velocity: Annotated[float, Signal("m/s", "vertical velocity of the contact wire at the pantograph")]
+    predicted_height: Annotated[float, Signal("m", "next-step wire height with no contact force")]
+    wire_compliance: Annotated[float, Signal("m/N", "next-step rise of the wire per newton of contact force")]
 
     def explicit(self) -> WireSignals:
         """The same wire with its compliance hidden (plain explicit coupling)."""
         return WireSignals(self.wire_height, self.wire_velocity, self.predicted_height, 0.0)
 
 
-@dataclass(frozen=True, slots=True)
-class BaseMotion:
+class BaseMotion(NamedTuple):
     """Vertical motion of the car roof under the pantograph."""
 
-    base_displacement: float = _signal("m", "car-roof vertical displacement")
-    base_velocity: float = _signal("m/s", "car-roof vertical velocity")
+    base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement")]
+    base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity")]
 
 
-@dataclass(frozen=True, slots=True)
-class PantographInputs:
+class PantographInputs(NamedTuple):
     """What the pantograph takes at each communication point."""
 
-    wire_height: float = _signal("m", "from the catenary")
-    wire_velocity: float = _signal("m/s", "from the catenary")
-    predicted_height: float = _signal("m", "from the catenary (affine next-step model)")
-    wire_compliance: float = _signal("m/N", "from the catenary (0: explicit coupling)")
-    base_displacement: float = _signal("m", "car-roof vertical displacement")
-    base_velocity: float = _signal("m/s", "car-roof vertical velocity")
-    speed: float = _signal("m/s", "train speed (aerodynamic uplift)")
+    wire_height: Annotated[float, Signal("m", "from the catenary")]
+    wire_velocity: Annotated[float, Signal("m/s", "from the catenary")]
+    predicted_height: Annotated[float, Signal("m", "from the catenary (affine next-step model)")]
+    wire_compliance: Annotated[float, Signal("m/N", "from the catenary (0: explicit coupling)")]
+    base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement")]
+    base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity")]
+    speed: Annotated[float, Signal("m/s", "train speed (aerodynamic uplift)")]
 
     @classmethod
     def of(cls, wire: WireSignals, base: BaseMotion, speed: float) -> PantographInputs:
@@ -76,21 +77,19 @@ class PantographInputs:
                    base.base_displacement, base.base_velocity, speed)
 
 
-@dataclass(frozen=True, slots=True)
-class HeadSignals:
+class HeadSignals(NamedTuple):
     """What the pantograph gives at each communication point."""
 
-    contact_force: float = _signal("N", "penalty contact force at the end of the step")
-    head_height: float = _signal("m", "head height above the contact wire's support height")
+    contact_force: Annotated[float, Signal("N", "penalty contact force at the end of the step")]
+    head_height: Annotated[float, Signal("m", "head height above the contact wire's support height")]
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleOutputs:
+class VehicleOutputs(NamedTuple):
     """What the built-in vehicle gives: the pantograph position and the (zero) car-roof motion."""
 
-    position: float = _signal("m", "pantograph position along the line")
-    base_displacement: float = _signal("m", "car-roof vertical displacement (zero)")
-    base_velocity: float = _signal("m/s", "car-roof vertical velocity (zero)")
+    position: Annotated[float, Signal("m", "pantograph position along the line")]
+    base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement (zero)")]
+    base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity (zero)")]
 
 
 @dataclass(frozen=True)
@@ -129,12 +128,17 @@ class Unit:
 
 def record_names(record: type) -> list[str]:
     """The field names of an exchange record, in order (the FMU variable names)."""
-    return [f.name for f in fields(record)]
+    return list(record._fields)  # type: ignore[attr-defined]
+
+
+def signals(record: type) -> dict[str, Signal]:
+    """Field name -> :class:`Signal` of an exchange record, in order."""
+    hints = get_type_hints(record, include_extras=True)
+    return {name: hints[name].__metadata__[0] for name in record_names(record)}
 
 
 def _from_record(record: type, causality: Causality) -> tuple[Variable, ...]:
-    return tuple(Variable(f.name, causality, "Real", f.metadata["unit"], f.metadata["description"])
-                 for f in fields(record))
+    return tuple(Variable(name, causality, "Real", sig.unit, sig.description) for name, sig in signals(record).items())
 
 
 def _parameter(name: str, type_: VariableType, unit: str, description: str,

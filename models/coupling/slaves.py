@@ -15,6 +15,7 @@ falls back to an explicit wire extrapolated from its height and velocity.
 """
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ class SlaveError(ValueError):
     """A bad parameter or input given to a slave (the FMU turns it into a logged error)."""
 
 
+@functools.lru_cache(maxsize=64)
 def _substeps(step: float, dt: float) -> int:
     try:
         return whole_multiple("step size", step, dt, "the internal step")
@@ -236,9 +238,7 @@ class PantographSlave:
     def do_step(self, step: float, inputs: PantographInputs) -> None:
         k = _substeps(step, self.dt)
         i = inputs
-        values = (i.wire_height, i.wire_velocity, i.predicted_height, i.wire_compliance, i.base_displacement,
-                  i.base_velocity, i.speed)
-        if not all(math.isfinite(v) for v in values):
+        if not all(map(math.isfinite, inputs)):
             raise SlaveError(f"inputs must be finite, got {inputs}")
         if i.wire_compliance < 0:
             raise SlaveError(f"wire_compliance = {i.wire_compliance!r} m/N: must be >= 0")

@@ -1,7 +1,6 @@
 """The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
 save/restore, several instances, refused inputs, and the coupled co-simulation against the
 monolithic solver."""
-import dataclasses
 import subprocess
 import sys
 import textwrap
@@ -136,7 +135,7 @@ def test_fmu_state_restore_replays_bit_identically(fmus, tmp_path):
                 pan.step(n * h, h, PantographInputs.of(cat.outputs(), base, vehicle.speed))
                 f = pan.outputs().contact_force
                 cat.step(n * h, h, CatenaryInputs(vehicle.position(n * h), vehicle.speed, f))
-                out.append((f, *dataclasses.astuple(cat.outputs()), *c.get_reals(["dropper_force_3"])))
+                out.append((f, *cat.outputs(), *c.get_reals(["dropper_force_3"])))
             return out
 
         advance(0, 100)

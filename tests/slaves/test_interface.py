@@ -1,7 +1,5 @@
 """The one declaration of the co-simulation interface: the exchange records, the FMU variable tables
 and the connections agree with each other and with the README."""
-from dataclasses import fields
-
 from models.interface import (
     CATENARY,
     PANTOGRAPH,
@@ -14,6 +12,7 @@ from models.interface import (
     connections,
     markdown_table,
     record_names,
+    signals,
 )
 from tests.helpers import ROOT
 
@@ -30,7 +29,7 @@ def test_exchange_records_are_the_units_inputs_and_outputs():
     assert record_names(PantographInputs) == PANTOGRAPH.names("input")
     assert record_names(HeadSignals) == PANTOGRAPH.names("output")
     for record in (CatenaryInputs, WireSignals, PantographInputs, HeadSignals):
-        assert all(f.metadata["unit"] and f.metadata["description"] for f in fields(record))
+        assert all(sig.unit and sig.description for sig in signals(record).values())
 
 
 def test_every_input_but_the_speeds_is_connected_once():

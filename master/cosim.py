@@ -295,9 +295,12 @@ EXCHANGE_DTYPE = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force",
 
 
 def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehicle, *, duration: float,
-               options: CouplingOptions, progress: Progress | None = None) -> CoSimResult:
+               options: CouplingOptions, progress: Progress | None = None,
+               interrupted: Callable[[], bool] | None = None) -> CoSimResult:
     """Run the co-simulation for ``duration`` s with ``options`` (its exchange period resolved, see
-    :meth:`CouplingOptions.for_time_step`); ``progress(exchange, n_exchanges)`` is called now and then."""
+    :meth:`CouplingOptions.for_time_step`); ``progress(exchange, n_exchanges)`` is called now and then;
+    ``interrupted()`` before every exchange: when true, the run stops with KeyboardInterrupt, between
+    two FMU calls (see :func:`master.interrupt.deferred_interrupt`)."""
     h = options.exchange_period
     if h is None:
         raise ParameterError("exchange_period", h, "must be resolved with CouplingOptions.for_time_step")
@@ -318,9 +321,11 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
         rec.append((t, vehicle.position(t), pan_out.contact_force, pan_out.head_height, wire.wire_height))
         if n == n_steps:
             break
+        if interrupted is not None and interrupted():
+            raise KeyboardInterrupt
         states = (catenary.get_state(), pantograph.get_state()) if iterations else None
         force_hist = [force_hist[1], pan_out.contact_force]
-        step_wire = wire.explicit() if options.explicit else wire
+        step_wire = wire.explicit(h) if options.explicit else wire
         base, position = vehicle.base(t), vehicle.position(t)
         new_wire = wire
         for it in range(iterations + 1):
@@ -328,7 +333,9 @@ def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehi
                 catenary.set_state(states[0])
                 pantograph.set_state(states[1])
                 # the wire over the step from the previous pass: linear from t_n to its t_{n+1} height
-                step_wire = step_wire._replace(wire_velocity=(new_wire.wire_height - wire.wire_height) / h)
+                velocity = (new_wire.wire_height - wire.wire_height) / h
+                step_wire = (step_wire._replace(wire_velocity=velocity) if not options.explicit
+                             else wire._replace(wire_velocity=velocity).explicit(h))
             if gauss_seidel or it:
                 pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
                 new_pan = pantograph.outputs()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from master.files import OutputError
 from models.params import ParameterError
 
 
@@ -48,8 +49,11 @@ class FmuError(RuntimeError):
         return self.status == FmiStatus.FATAL
 
 
-#: errors that are the user's mistakes (exit status 2)
-USER_MISTAKES: tuple[type[BaseException], ...] = (UsageError, ParameterError, ClusterError, FileNotFoundError)
+#: errors that are the user's mistakes (exit status 2): bad options and parameters, and paths that
+#: cannot be read or written (an OSError of ours would be a bug; these come from the user's paths)
+USER_MISTAKES: tuple[type[BaseException], ...] = (UsageError, ParameterError, ClusterError, OutputError,
+                                                  FileNotFoundError, NotADirectoryError, IsADirectoryError,
+                                                  PermissionError, FileExistsError)
 
 #: errors of a run that failed (exit status 1)
 RUN_FAILURES: tuple[type[BaseException], ...] = (FmuError, StudyError)

@@ -1,7 +1,15 @@
-"""Small file-system helpers shared by the writers of results folders and sweep tables."""
+"""Small file-system helpers shared by the writers of results folders and sweep tables: the
+umask, the checks that keep a user's files from being replaced, the lock that keeps two writers of
+one folder apart, and temporary folders that a killed process's successor cleans up."""
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 
 def _read_umask() -> int:
@@ -13,3 +21,112 @@ def _read_umask() -> int:
 #: the process's umask, for files and folders that tempfile makes private and that are then
 #: published under their final name
 UMASK = _read_umask()
+
+
+# ---- output folders: never replace what is not ours, one writer at a time ------------------------
+
+#: written into every results folder: what marks a folder as one that a new run may replace
+RESULTS_MARKER = ".pantocat-results"
+#: the files of a results folder written before the marker existed
+_RESULTS_FILES = {"inputs.toml", "summary.json", "contact.csv", "timeseries.npz", "report.html", "figures"}
+
+
+class OutputError(ValueError):
+    """An output path that cannot be used (a user mistake: the command line's status 2)."""
+
+    def __init__(self, option: str, path: Path, reason: str):
+        self.option, self.path = option, path
+        super().__init__(f"{option} {path}: {reason}")
+
+
+def is_results_folder(path: Path) -> bool:
+    """A folder this tool wrote: it has the marker, or exactly the files of a results folder."""
+    if not path.is_dir():
+        return False
+    if (path / RESULTS_MARKER).is_file():
+        return True
+    names = {p.name for p in path.iterdir()}
+    return "summary.json" in names and "inputs.toml" in names and names <= _RESULTS_FILES
+
+
+def check_writable_parent(option: str, path: Path) -> None:
+    """Raise OutputError unless the folders above ``path`` exist as folders, or can be made, and the
+    nearest existing one is writable."""
+    parent = path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(option, path, f"cannot be made ({parent} is a file)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(option, path, f"cannot be written ({parent} is not writable)")
+
+
+def check_results_out(path: Path, option: str = "--out") -> None:
+    """Raise OutputError unless ``path`` is new, an empty folder, or a results folder of ours (which
+    a run replaces); a user's file or folder is never replaced."""
+    path = Path(path)
+    if path.resolve() == Path.cwd().resolve() or path.resolve() == Path(path.resolve().anchor):
+        raise OutputError(option, path, "is the current or root folder; give a folder for the results")
+    if path.exists() or path.is_symlink():
+        if not path.is_dir():
+            raise OutputError(option, path, "exists and is not a folder; choose another path")
+        if any(path.iterdir()) and not is_results_folder(path):
+            raise OutputError(option, path, "is a folder with other files than a run's results; choose a "
+                                            "new folder (only a results folder of an earlier run is replaced)")
+    check_writable_parent(option, path)
+
+
+@contextmanager
+def output_lock(path: Path, option: str = "--out") -> Iterator[None]:
+    """Hold ``path``'s lock (``.NAME.lock`` beside it) while writing it; a second writer is refused
+    at once. The kernel drops the lock of a killed process, so a lock is never stale."""
+    path = Path(path).resolve()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = path.parent / f".{path.name}.lock"
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~UMASK)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = os.pread(fd, 32, 0).decode(errors="replace").strip() or "another process"
+            raise OutputError(option, path, f"is being written by another run (process {owner}); wait for it "
+                                            "or choose another folder") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        remove_stale_siblings(path)
+        yield
+    finally:
+        try:
+            os.unlink(lock)
+        except OSError:
+            pass
+        os.close(fd)
+
+
+def remove_stale_siblings(path: Path) -> None:
+    """Remove the hidden partial folders that a killed writer of ``path`` left beside it (call with
+    ``path``'s lock held: no other writer is at work)."""
+    for p in path.parent.glob(f".{path.name}.*"):
+        if p.is_dir() and not p.name.endswith(".lock"):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def private_temp_dir(kind: str) -> Path:
+    """A new temporary folder ``pantocat-KIND-PID-*``; the folders of processes that no longer run
+    (killed before they could clean up) are removed first."""
+    root = Path(tempfile.gettempdir())
+    for p in root.glob("pantocat-*-*-*"):
+        parts = p.name.split("-")
+        if len(parts) >= 4 and parts[2].isdigit() and not _alive(int(parts[2])):
+            shutil.rmtree(p, ignore_errors=True)
+    return Path(tempfile.mkdtemp(prefix=f"pantocat-{kind}-{os.getpid()}-"))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

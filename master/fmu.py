@@ -21,6 +21,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from master.errors import FmiStatus, FmuError
+from master.files import private_temp_dir
 
 _log = logging.getLogger(__name__)
 
@@ -112,7 +113,8 @@ class FmuInstance:
         self.path = Path(path)
         self.md = read_model_description(str(self.path))
         self._own_dir = unzip_dir is None
-        self._dir = extract(str(self.path)) if self._own_dir else str(unzip_dir)
+        self._dir = (extract(str(self.path), unzipdir=private_temp_dir("fmu")) if self._own_dir
+                     else str(unzip_dir))
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages: list[str] = []

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from master.analysis import analyze, lowpass
-from master.files import UMASK
+from master.files import RESULTS_MARKER, UMASK, OutputError, check_results_out
 from models.coupling.record import RunResult
 
 SUMMARY_VERSION = 2
@@ -55,11 +55,14 @@ def write_results(result: RunResult, out: Path, *, section: tuple[float, float] 
                   extra_inputs: dict[str, Any] | None = None) -> dict[str, Any]:
     """Write the results folder ``out`` (replacing an earlier one) and return the summary."""
     out = Path(out)
+    check_results_out(out)                     # never replace a user's file or folder
     summary = summarize(result, section=section, extra_inputs=extra_inputs)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     os.chmod(tmp, 0o777 & ~UMASK)              # as a folder made by mkdir (mkdtemp makes it private)
     try:
+        (tmp / RESULTS_MARKER).write_text("a results folder of pantocat: a new run into it replaces it\n",
+                                          encoding="utf-8")
         (tmp / "inputs.toml").write_text(result.preset.to_toml(), encoding="utf-8")
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         filtered = lowpass(result.contact_force, float(result.time[1] - result.time[0]))
@@ -98,10 +101,13 @@ class ResultsFolder:
         for name in ("timeseries.npz", "inputs.toml", "summary.json"):
             if not (path / name).is_file():
                 raise FileNotFoundError(f"{path} is not a results folder: {name} is missing")
-        with np.load(path / "timeseries.npz") as data:
-            series = {k: data[k] for k in data.files}
-        inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
-        summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+        try:
+            with np.load(path / "timeseries.npz") as data:
+                series = {k: data[k] for k in data.files}
+            inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
+            summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError, EOFError) as err:      # truncated or edited files
+            raise OutputError("results folder", path, f"cannot be read ({type(err).__name__}: {err})") from None
         return cls(path, series, inputs, summary)
 
     @property

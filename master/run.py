@@ -7,7 +7,6 @@ folder and returns the summary.
 from __future__ import annotations
 
 import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,13 +14,15 @@ from typing import Any
 import numpy as np
 
 from master.cosim import CouplingOptions, FmuCatenary, FmuPantograph, Progress, Vehicle, cosimulate, fmu_parameters
+from master.files import check_results_out, output_lock, private_temp_dir
 from master.fmu import DEFAULT_BUILD_DIR, FmuInstance, build_fmus
+from master.interrupt import deferred_interrupt
 from master.results import write_results
 from models.coupling.record import LineLayout, RunInfo, RunResult
 from models.coupling.slaves import FIELDS_FILE
 from models.params import ParameterError
 from models.presets import Preset
-from models.timegrid import whole_multiple
+from models.timegrid import step_count, whole_multiple
 
 SOLVER_COSIM = "co-simulation (FMUs)"
 
@@ -42,6 +43,43 @@ class SolverOptions:
                                  "not to the monolithic solver")
 
 
+#: the most memory a run's records may take before it is refused, bytes
+MAX_RECORD_BYTES = 4 * 2**30
+#: the most time steps a run may take
+MAX_STEPS = 20_000_000
+
+
+def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> None:
+    """Raise ParameterError unless ``preset`` can be run and analysed: a bounded number of steps and
+    record size, an analysis section within the travelled part of the line, and a time step (or
+    output step) fine enough for the 0–20 Hz statistics. Called before any simulation starts."""
+    from master.analysis import CUTOFF_HZ, default_section
+    sim, line = preset.simulation, preset.catenary.line
+    n_steps = step_count(preset.duration, sim.time_step)
+    if n_steps > MAX_STEPS:
+        raise ParameterError("simulation.duration", preset.duration,
+                             f"{n_steps:.3g} time steps of {sim.time_step:g} s (at {sim.speed_kmh:g} km/h): more "
+                             f"than {MAX_STEPS:.0e}; shorten the run or raise the speed")
+    n_out = n_steps // (1 if sim.output_step is None else whole_multiple("simulation.output_step",
+                                                                      sim.output_step, sim.time_step)) + 1
+    n_dropper = line.n_spans * len(line.dropper_positions)
+    row_bytes = 8 * (n_dropper + 2 * (line.n_spans - 1) + 6)
+    if n_out * row_bytes > MAX_RECORD_BYTES:
+        raise ParameterError("simulation.duration", preset.duration,
+                             f"the run would record {n_out * row_bytes / 2**30:.1f} GiB (more than "
+                             f"{MAX_RECORD_BYTES / 2**30:g}); shorten it or set simulation.output_step")
+    start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
+    if section is None:
+        default_section(line.span_length, line.n_spans, start, end)
+    elif section[1] < start or section[0] > end:
+        raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
+                             f"the pantograph runs over {start:g}–{end:.1f} m only")
+    step = sim.output_step or sim.time_step
+    if not step < 0.5 / CUTOFF_HZ:
+        raise ParameterError("simulation.time_step", step, f"too coarse for the 0–{CUTOFF_HZ:g} Hz analysis "
+                             f"(must be below {0.5 / CUTOFF_HZ:g} s)")
+
+
 def run_fmus(preset: Preset, *, options: CouplingOptions = CouplingOptions(), build_dir: Path = DEFAULT_BUILD_DIR,
              fields_dir: Path | None = None, progress: Progress | None = None,
              unzip_dirs: dict[str, str] | None = None) -> RunResult:
@@ -60,17 +98,18 @@ def run_fmus(preset: Preset, *, options: CouplingOptions = CouplingOptions(), bu
     else:                           # already built and extracted by the caller
         paths = {name: Path(build_dir) / f"{name}.fmu" for name in unzip_dirs}
     own_dir = fields_dir is None
-    folder = Path(tempfile.mkdtemp(prefix="pantocat-fields-")) if own_dir else Path(str(fields_dir))
-    toml = Path(tempfile.mkdtemp(prefix="pantocat-preset-")) / "preset.toml"
+    folder = private_temp_dir("fields") if own_dir else Path(str(fields_dir))
+    toml = private_temp_dir("preset") / "preset.toml"
     toml.write_text(preset.to_toml(), encoding="utf-8")
     try:
         dirs = unzip_dirs or {}
         cat_par, pan_par = fmu_parameters(preset, str(toml), results_folder=str(folder))
         with FmuInstance(paths["PantocatCatenary"], "catenary", dirs.get("PantocatCatenary")) as cat_fmu, \
                 FmuInstance(paths["PantocatPantograph"], "pantograph", dirs.get("PantocatPantograph")) as pan_fmu:
-            co = cosimulate(FmuCatenary(cat_fmu, cat_par), FmuPantograph(pan_fmu, pan_par),
-                            Vehicle(sim.start_position, sim.speed), duration=preset.duration, options=options,
-                            progress=progress)
+            with deferred_interrupt() as interrupted:
+                co = cosimulate(FmuCatenary(cat_fmu, cat_par), FmuPantograph(pan_fmu, pan_par),
+                                Vehicle(sim.start_position, sim.speed), duration=preset.duration, options=options,
+                                progress=progress, interrupted=interrupted)
         with np.load(folder / FIELDS_FILE) as data:
             fields = {k: data[k] for k in data.files}
     finally:
@@ -106,6 +145,12 @@ def run_case(preset: Preset, *, options: SolverOptions, out: Path, section: tupl
              extra_inputs: dict[str, Any] | None = None, progress: Progress | None = None,
              unzip_dirs: dict[str, str] | None = None) -> tuple[RunResult, dict[str, Any]]:
     """Run ``preset`` and write its results folder ``out``; returns the result and the summary.
-    ``extra_inputs`` go into summary.json's ``inputs`` block beside the case's own."""
-    result = simulate(preset, options=options, progress=progress, unzip_dirs=unzip_dirs)
-    return result, write_results(result, out, section=section, extra_inputs=extra_inputs)
+    ``extra_inputs`` go into summary.json's ``inputs`` block beside the case's own. ``out`` is
+    checked (a user's file or folder is never replaced) and locked before the run starts."""
+    check_run(preset, section=section)
+    if not options.monolithic:
+        options.coupling.for_time_step(preset.simulation.time_step)
+    check_results_out(out)
+    with output_lock(out):
+        result = simulate(preset, options=options, progress=progress, unzip_dirs=unzip_dirs)
+        return result, write_results(result, out, section=section, extra_inputs=extra_inputs)

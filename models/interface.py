@@ -41,16 +41,18 @@ class CatenaryInputs(NamedTuple):
 class WireSignals(NamedTuple):
     """What the catenary gives at each communication point: the contact wire at the pantograph and
     the affine model of its height at the end of the next step,
-    ``height(t + h) = predicted_height + wire_compliance · F`` (compliance 0: explicit coupling)."""
+    ``height(t + h) = predicted_height + wire_compliance · F`` (for an exchange of one internal step;
+explicit coupling: the height extrapolated, compliance 0)."""
 
     wire_height: Annotated[float, Signal("m", "contact wire height at the pantograph, above its support height")]
     wire_velocity: Annotated[float, Signal("m/s", "vertical velocity of the contact wire at the pantograph")]
     predicted_height: Annotated[float, Signal("m", "next-step wire height with no contact force")]
     wire_compliance: Annotated[float, Signal("m/N", "next-step rise of the wire per newton of contact force")]
 
-    def explicit(self) -> WireSignals:
-        """The same wire with its compliance hidden (plain explicit coupling)."""
-        return WireSignals(self.wire_height, self.wire_velocity, self.predicted_height, 0.0)
+    def explicit(self, h: float) -> WireSignals:
+        """The same wire as plain explicit coupling over an exchange of ``h`` s: the height
+        extrapolated with the velocity, no compliance."""
+        return WireSignals(self.wire_height, self.wire_velocity, self.wire_height + self.wire_velocity * h, 0.0)
 
 
 class BaseMotion(NamedTuple):
@@ -65,8 +67,9 @@ class PantographInputs(NamedTuple):
 
     wire_height: Annotated[float, Signal("m", "from the catenary")]
     wire_velocity: Annotated[float, Signal("m/s", "from the catenary")]
-    predicted_height: Annotated[float, Signal("m", "from the catenary (affine next-step model)")]
-    wire_compliance: Annotated[float, Signal("m/N", "from the catenary (0: explicit coupling)")]
+    predicted_height: Annotated[float, Signal("m", "from the catenary (affine next-step model; in explicit coupling "
+                                                   "the wire height extrapolated over the exchange)")]
+    wire_compliance: Annotated[float, Signal("m/N", "from the catenary (0 where the wire is held, and in explicit coupling)")]
     base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement")]
     base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity")]
     speed: Annotated[float, Signal("m/s", "train speed (aerodynamic uplift)")]

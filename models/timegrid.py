@@ -21,5 +21,11 @@ def whole_multiple(name: str, value: float, step: float, step_name: str = "the t
 
 
 def step_count(duration: float, step: float) -> int:
-    """Number of steps of size ``step`` in ``duration`` (the nearest whole number)."""
-    return int(round(duration / step))
+    """Number of whole steps of size ``step`` in ``duration``: a run never goes past its duration
+    (a duration a hair below a whole number of steps, from round-off, still counts that step)."""
+    return int(math.floor(duration / step + 1e-6))
+
+
+def on_line(position: float, length: float) -> float:
+    """``position`` (m), with a round-off overshoot past the line's end (``length``) taken back."""
+    return length if length < position <= length * (1.0 + 1e-12) else position

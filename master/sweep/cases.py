@@ -134,20 +134,9 @@ def check_case(case: Case) -> None:
     """Raise ParameterError (its message naming the case) unless the case's preset is valid and its
     run can be analysed: an analysis section within the travelled part of the line, a time step
     fine enough for the 0–20 Hz statistics."""
-    from master.analysis import CUTOFF_HZ, default_section
+    from master.run import check_run
     try:
-        preset = case.resolve()
-        sim, line = preset.simulation, preset.catenary.line
-        start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
-        if case.section is None:
-            default_section(line.span_length, line.n_spans, start, end)
-        elif case.section[1] < start or case.section[0] > end:
-            raise ParameterError("section", f"{case.section[0]:g}:{case.section[1]:g}",
-                                 f"the pantograph runs over {start:g}–{end:.1f} m only")
-        step = sim.output_step or sim.time_step
-        if not step < 0.5 / CUTOFF_HZ:
-            raise ParameterError("simulation.time_step", step, f"too coarse for the 0–{CUTOFF_HZ:g} Hz analysis "
-                                 f"(must be below {0.5 / CUTOFF_HZ:g} s)")
+        check_run(case.resolve(), section=case.section)
     except ParameterError as err:
         combo = ", ".join(f"{k}={fmt(v)}" for k, v in case.changes)
         raise ParameterError(err.field, err.value, f"{err.reason} (in the case {combo})") from None

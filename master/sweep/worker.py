@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from master.files import private_temp_dir
 from master.sweep.cases import Case
 from master.sweep.table import CASES, Row, blank_row, one_line, summary_row
 
@@ -40,7 +41,7 @@ def _worker_unzip_dirs(build_dir: str) -> dict[str, str]:
             path = Path(build_dir) / f"{name}.fmu"
             if not path.is_file():
                 raise FileNotFoundError(f"{path} is missing on this worker (build the FMUs where the workers see them)")
-            dirs[name] = extract(str(path))
+            dirs[name] = extract(str(path), unzipdir=private_temp_dir("fmu"))
             atexit.register(shutil.rmtree, dirs[name], True)
         _WORKER_FMUS[build_dir] = dirs
     return dirs

@@ -20,7 +20,7 @@ from models.coupling.start import PantographStatics, static_equilibrium
 from models.integrators import GeneralizedAlpha
 from models.pantograph.model import PantographModel, PantographStepper
 from models.presets import Preset
-from models.timegrid import step_count, whole_multiple
+from models.timegrid import on_line, step_count, whole_multiple
 
 Progress = Callable[[int, int], None]
 """progress(step, n_steps), called now and then."""
@@ -68,6 +68,7 @@ class MonolithicSolver:
         wall0 = time.perf_counter()
         self.start()
         x0, v = sim.start_position, sim.speed
+        length = self.catenary.length
         probe.record(cs, 0.0, x0, ps.q[0])
         if observe:
             observe(0)
@@ -75,7 +76,7 @@ class MonolithicSolver:
         report_every = max(1, self.n_steps // 100)
         for n in range(self.n_steps):
             t1 = (n + 1) * self.dt
-            xp = x0 + v * t1
+            xp = on_line(x0 + v * t1, length)
             head_free = ps.predict(load)
             force = cs.solve_penalty(cs.predict(xp), head_free, ps.compliance, k_n)
             ps.finish(force)

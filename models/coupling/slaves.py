@@ -10,8 +10,10 @@ and velocity at the pantograph, an affine model of that height at the end of the
 the last contact force, with the droppers' slack state at that force). With it the pantograph
 solves the penalty contact implicitly; the catenary then takes the resulting force. With one
 internal step per exchange this reproduces the monolithic step exactly, unless a dropper changes
-state between the two forces. ``wire_compliance = 0`` (or several internal steps per exchange)
-falls back to an explicit wire extrapolated from its height and velocity.
+state between the two forces (where the wire is held, at the line's pinned ends, the compliance is 0
+and the model still exact). Explicit coupling is the same model with compliance 0 and the predicted
+height extrapolated from the wire's height and velocity (:meth:`WireSignals.explicit`); with several
+internal steps per exchange the pantograph extrapolates the wire from its height and velocity.
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ from models.pantograph.model import PantographModel, PantographStepper
 from models.pantograph.params import PantographParams
 from models.params import ParameterError
 from models.presets import Preset
-from models.timegrid import whole_multiple
+from models.timegrid import on_line, whole_multiple
 
 FIELDS_FILE = "catenary_fields.npz"
 #: largest jump of the position input from where the catenary's last step ended, m
@@ -106,9 +108,10 @@ class CatenarySlave:
 
     def _prepare(self) -> None:
         """Predict the next internal step (position advanced by one internal step)."""
-        nxt = self.position + self.speed * self.dt
+        nxt = on_line(self.position + self.speed * self.dt, self.model.length)
         if not 0.0 <= nxt <= self.model.length:
-            self.predicted_height, self.wire_compliance, self._next = self.wire_height, 0.0, None
+            self.predicted_height = self.wire_height + self.wire_velocity * self.dt      # extrapolated
+            self.wire_compliance, self._next = 0.0, None
             return
         self._next = self.stepper.predict(nxt)
         self.predicted_height, self.wire_compliance = self.stepper.affine_response(self._next, self.force)
@@ -119,14 +122,16 @@ class CatenarySlave:
         position, speed, contact_force = inputs.position, inputs.speed, inputs.contact_force
         if not math.isfinite(contact_force) or not math.isfinite(speed):
             raise SlaveError(f"contact_force = {contact_force!r} N, speed = {speed!r} m/s: must be finite")
+        length = self.model.length
+        position = on_line(position, length)
         self._check_position(position)
         if abs(position - self.position) > POSITION_TOLERANCE:
             raise SlaveError(f"position = {position!r} m: the catenary is at {self.position!r} m (it starts at the "
                              "preset's simulation.start_position; the position input must follow on from it)")
-        end = position + speed * step
+        end = on_line(position + speed * step, length)
         self._check_position(end)
         for j in range(k):
-            xp = position + speed * (j + 1) * self.dt
+            xp = on_line(position + speed * (j + 1) * self.dt, length)
             prediction = self._next
             if prediction is None or abs(prediction.position - xp) > 1e-9:
                 prediction = self.stepper.predict(xp)   # else the prediction of _prepare() is this step's
@@ -244,13 +249,13 @@ class PantographSlave:
             raise SlaveError(f"wire_compliance = {i.wire_compliance!r} m/N: must be >= 0")
         if not self.started:
             self.start(wire_height=i.wire_height, speed=i.speed, base=BaseMotion(i.base_displacement, i.base_velocity))
-        implicit = i.wire_compliance > 0.0 and k == 1
+        affine = k == 1           # the catenary's model is of one internal step: else extrapolate the wire
         k_n = self.params.contact_stiffness
         force = self.force
         for j in range(k):
             load = self._load(i.speed, i.base_displacement + i.base_velocity * (j + 1) * self.dt, i.base_velocity)
             head_free = self.stepper.predict(load)
-            if implicit:
+            if affine:
                 wire_free, c_wire = i.predicted_height, i.wire_compliance
             else:
                 wire_free, c_wire = i.wire_height + i.wire_velocity * (j + 1) * self.dt, 0.0

@@ -19,7 +19,7 @@ from models.params import (
     replace_path,
     to_mapping,
 )
-from models.timegrid import whole_multiple
+from models.timegrid import step_count, whole_multiple
 
 _PACKAGE = "models.presets"      # where the *.toml files are
 
@@ -99,7 +99,8 @@ class Preset:
         sim = self.simulation
         if sim.duration is not None:
             return sim.duration
-        return (self.catenary.line.length - sim.start_position) / sim.speed
+        # a whole number of time steps that ends on the line, whatever the speed
+        return step_count((self.catenary.line.length - sim.start_position) / sim.speed, sim.time_step) * sim.time_step
 
     def replace(self, **dotted: Any) -> Preset:
         """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``."""

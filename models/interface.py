@@ -69,7 +69,8 @@ class PantographInputs(NamedTuple):
     wire_velocity: Annotated[float, Signal("m/s", "from the catenary")]
     predicted_height: Annotated[float, Signal("m", "from the catenary (affine next-step model; in explicit coupling "
                                                    "the wire height extrapolated over the exchange)")]
-    wire_compliance: Annotated[float, Signal("m/N", "from the catenary (0 where the wire is held, and in explicit coupling)")]
+    wire_compliance: Annotated[float, Signal("m/N", "from the catenary (0 where the wire is held, and in "
+                                                    "explicit coupling)")]
     base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement")]
     base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity")]
     speed: Annotated[float, Signal("m/s", "train speed (aerodynamic uplift)")]

@@ -224,9 +224,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
     options = _solver_options(args)
-    if not options.monolithic:
-        options.coupling.for_time_step(sim.time_step)       # a bad exchange period before any build or run
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
+    _check_build_dir(args.build_dir)
+    if not args.quiet:
+        for warning in preset.warnings():
+            print(f"warning: {warning}", file=sys.stderr)
     _, summary = run_case(preset, options=options, out=out, section=args.section, progress=console.progress(args.quiet))
     if args.report:
         from master.report import write_report
@@ -236,8 +238,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_build_dir(build_dir: Path | None, option: str = "--build-dir") -> None:
+    from master.files import OutputError, check_writable_parent
+    if build_dir is None:
+        return
+    if build_dir.exists() and not build_dir.is_dir():
+        raise OutputError(option, build_dir, "exists and is not a folder")
+    check_writable_parent(option, build_dir)
+
+
 def cmd_validate(args: argparse.Namespace) -> int:
     from master import en50318
+    _check_build_dir(args.build_dir)
+    en50318.check_out(args.out)
     outcome = en50318.validate(options=_solver_options(args), out=args.out, progress=console.progress(False),
                                show=print)
     verdict = "all quantities within their ranges" if outcome.passed else "SOME QUANTITIES OUTSIDE THEIR RANGES"
@@ -327,6 +340,7 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
+    _check_build_dir(args.out, "--out")
     for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
         print(f"{name}: {path}")
     return 0
@@ -339,10 +353,23 @@ def cmd_presets(args: argparse.Namespace) -> int:
     return 0
 
 
+def _negative_values(argv: list[str]) -> list[str]:
+    """``--opt -5e-4`` and ``--section -100:50`` as ``--opt=-5e-4``: argparse takes a value that
+    starts with '-' (and is not a plain negative number) for an option."""
+    out: list[str] = []
+    for token in argv:
+        if (out and out[-1].startswith("--") and "=" not in out[-1] and len(token) > 1 and token[0] == "-"
+                and (token[1].isdigit() or token[1] == ".")):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None else argv))
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
                     "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
                     "sweep": cmd_sweep, "study": cmd_study}

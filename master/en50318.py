@@ -66,6 +66,27 @@ class ValidationOutcome:
         return all(r["pass"] for rows in self.rows.values() for r in rows)
 
 
+#: what a validation folder holds: a results folder per speed, the table and the report
+_OUT_NAMES = {*(str(v) for v in SPEEDS), "validation.json", "validation.html"}
+
+
+def check_out(out: Path) -> None:
+    """Raise OutputError unless ``out`` is new, empty, or a validation folder written before (whose
+    results folders a new validation replaces)."""
+    from master.files import OutputError, check_results_out, check_writable_parent
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise OutputError("--out", out, "exists and is not a folder")
+    if out.is_dir():
+        other = {p.name for p in out.iterdir() if not p.name.startswith(".")} - _OUT_NAMES   # hidden: ours
+        if other:
+            raise OutputError("--out", out, f"holds other files than a validation ({', '.join(sorted(other)[:3])}); "
+                                            "choose a new folder")
+        for speed in SPEEDS:
+            check_results_out(out / str(speed))
+    check_writable_parent("--out", out)
+
+
 def validate(*, options: SolverOptions, out: Path, progress: Progress | None = None,
              show: Callable[[str], None] | None = None) -> ValidationOutcome:
     """Run the reference model at every speed of the standard with ``options``, write a results

@@ -81,6 +81,7 @@ def output_lock(path: Path, option: str = "--out") -> Iterator[None]:
     """Hold ``path``'s lock (``.NAME.lock`` beside it) while writing it; a second writer is refused
     at once. The kernel drops the lock of a killed process, so a lock is never stale."""
     path = Path(path).resolve()
+    made = [p for p in reversed(path.parents) if not p.exists()]       # made here: removed if left empty
     path.parent.mkdir(parents=True, exist_ok=True)
     lock = path.parent / f".{path.name}.lock"
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~UMASK)
@@ -101,6 +102,11 @@ def output_lock(path: Path, option: str = "--out") -> Iterator[None]:
         except OSError:
             pass
         os.close(fd)
+        for folder in reversed(made):
+            try:
+                folder.rmdir()                 # only if nothing was written there
+            except OSError:
+                break
 
 
 def remove_stale_siblings(path: Path) -> None:

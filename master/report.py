@@ -15,6 +15,7 @@ import numpy as np
 from master.analysis import CUTOFF_HZ, lowpass
 from master.html import page, pyplot, save_figure, table
 from master.results import ResultsFolder
+from models.params import ParameterError
 
 
 def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
@@ -84,7 +85,8 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
                  extra_html: str = "") -> Path:
     """Write ``folder/report.html`` (and its figures) for a results folder; returns the path."""
     res = ResultsFolder.load(folder)
-    span = min(max(1, span), res.n_spans)
+    if not 1 <= span <= res.n_spans:
+        raise ParameterError("span", span, f"the line has spans 1 to {res.n_spans}")
     figures(res, res.path / "figures", span)
     summ, inp = res.summary, res.summary["inputs"]
     cf = summ["contact_force"]

@@ -46,6 +46,7 @@ def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
     sim = result.simulated_time
     return {"version": SUMMARY_VERSION,
             "inputs": case_inputs(result, extra_inputs),
+            "warnings": result.preset.warnings(),
             **stats,
             "timing": {"wall_s": result.wall_time, "simulated_s": sim,
                        "real_time_factor": result.wall_time / sim if sim > 0 else float("nan")}}

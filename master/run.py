@@ -69,6 +69,9 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
                              f"the run would record {n_out * row_bytes / 2**30:.1f} GiB (more than "
                              f"{MAX_RECORD_BYTES / 2**30:g}); shorten it or set simulation.output_step")
     start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
+    if section is not None and (section[0] < 0.0 or section[1] > line.length):
+        raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
+                             f"must lie on the line [0, {line.length:g}] m")
     if section is None:
         default_section(line.span_length, line.n_spans, start, end)
     elif section[1] < start or section[0] > end:
@@ -149,7 +152,10 @@ def run_case(preset: Preset, *, options: SolverOptions, out: Path, section: tupl
     checked (a user's file or folder is never replaced) and locked before the run starts."""
     check_run(preset, section=section)
     if not options.monolithic:
-        options.coupling.for_time_step(preset.simulation.time_step)
+        h = options.coupling.for_time_step(preset.simulation.time_step).exchange_period
+        assert h is not None
+        if step_count(preset.duration, h) < 1:
+            raise ParameterError("exchange_period", h, f"longer than the run ({preset.duration:g} s)")
     check_results_out(out)
     with output_lock(out):
         result = simulate(preset, options=options, progress=progress, unzip_dirs=unzip_dirs)

@@ -15,6 +15,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from master.cosim import fmu_parameters, preset_static_head
+from master.files import OutputError, check_writable_parent
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
 from models import interface
 from models.coupling.slaves import CatenarySlave
@@ -90,16 +91,36 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
 
 def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
     """Write ``out`` (.ssp): SystemStructure.ssd plus resources/*.fmu."""
-    fmus = build_fmus(build_dir)
     out = Path(out)
+    check_ssp_out(out)
+    fmus = build_fmus(build_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset))
-        for fmu in SOURCES.values():
-            z.write(fmus[fmu], f"resources/{fmu}.fmu")
-    tmp.replace(out)
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset))
+            for fmu in SOURCES.values():
+                z.write(fmus[fmu], f"resources/{fmu}.fmu")
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
     return out
+
+
+def check_ssp_out(out: Path) -> None:
+    """Raise OutputError unless ``out`` is a new file or an SSP file (which is replaced)."""
+    out = Path(out)
+    if out.is_dir():
+        raise OutputError("--out", out, "is a folder; give the path of the .ssp file to write")
+    if out.exists():
+        try:
+            with zipfile.ZipFile(out) as z:
+                ours = "SystemStructure.ssd" in z.namelist()
+        except (zipfile.BadZipFile, OSError):
+            ours = False
+        if not ours:
+            raise OutputError("--out", out, "exists and is not an SSP file; choose another path")
+    check_writable_parent("--out", out)
 
 
 def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:
@@ -107,6 +128,7 @@ def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DE
     FMUs read the preset from a file: the shipped name when unchanged, else the resolved preset
     written beside the SSP file (``NAME.preset.toml``). Returns the SSP path and the preset reference."""
     from models.presets import load_preset
+    check_ssp_out(Path(out))
     ref = preset_arg
     if preset != load_preset(preset_arg) or Path(preset_arg).suffix == ".toml":
         toml = Path(out).with_suffix(".preset.toml").resolve()

@@ -56,6 +56,13 @@ def check_range(name: str, value: float, low: float, high: float) -> None:
         raise ParameterError(name, value, f"must lie in [{low}, {high}]")
 
 
+def check_plausible(name: str, value: float, low: float, high: float, unit: str) -> None:
+    """A bound of what can be meant (not of the physics): outside [low, high] the value is a mistake."""
+    check_finite(name, value)
+    if not low <= value <= high:
+        raise ParameterError(name, value, f"outside the plausible range {low:g}–{high:g} {unit}")
+
+
 # ---- generic loader ------------------------------------------------------------------------------
 
 def _convert(tp: Any, value: Any, name: str) -> Any:

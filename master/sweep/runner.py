@@ -14,6 +14,7 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 from master.errors import ClusterError
+from master.files import output_lock
 from master.sweep.cases import Case
 from master.sweep.table import TABLE, Row, SweepTable, failed_row, one_line
 from master.sweep.worker import warm_up, worker_case
@@ -47,13 +48,20 @@ def run_sweep(cases: Iterable[Case], out: Path, workers: int | None = None, sche
     """Run ``cases`` on Dask (a local cluster of ``workers`` processes, or the cluster at
     ``scheduler``), writing ``out/summary.csv`` as cases finish. ``progress(done, total, row)``
     is called at the start (row None) and after every case."""
-    from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     cases = list(dict.fromkeys(cases))
     keys = [c.key for c in cases]
     if len(set(keys)) != len(keys):            # a hash collision: never let two cases share a folder
         raise RuntimeError("two different cases have the same key")
     out = Path(out).resolve()
     check_out_folder(out)
+    with output_lock(out):                     # a second sweep into the same folder is refused
+        return _run_locked(cases, out, workers, scheduler, build_dir, progress)
+
+
+def _run_locked(cases: list[Case], out: Path, workers: int | None, scheduler: str | None, build_dir: Path | None,
+                progress: SweepProgress | None) -> SweepOutcome:
+    from master.fmu import DEFAULT_BUILD_DIR, build_fmus
+    keys = [c.key for c in cases]
     build = Path(build_dir or DEFAULT_BUILD_DIR).resolve()
     table = SweepTable.load(out / TABLE)
     finished = {c.key for c in cases if table.done(c.key)}

@@ -4,7 +4,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from models.catenary.droppers import DROPPER_MODELS
-from models.params import ParameterError, check_finite, check_non_negative, check_positive, check_range
+from models.params import (
+    ParameterError,
+    check_finite,
+    check_non_negative,
+    check_plausible,
+    check_positive,
+    check_range,
+)
+
+#: the most beam elements per wire a line may have
+MAX_ELEMENTS = 200_000
 
 
 @dataclass(frozen=True)
@@ -30,6 +40,7 @@ class LineGeometry:
         if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:
             raise ParameterError("n_spans", self.n_spans, "must be an integer >= 1")
         check_positive("span_length", self.span_length)
+        check_plausible("span_length", self.span_length, 5.0, 200.0, "m")
         if len(self.dropper_positions) < 1:
             raise ParameterError("dropper_positions", self.dropper_positions, "needs at least one dropper")
         previous = 0.0
@@ -47,6 +58,10 @@ class LineGeometry:
         if self.presag >= self.encumbrance:
             raise ParameterError("presag", self.presag, f"must be below the encumbrance {self.encumbrance} m")
         check_positive("element_length", self.element_length)
+        if self.n_spans * self.span_length / self.element_length > MAX_ELEMENTS:
+            raise ParameterError("element_length", self.element_length,
+                                 f"{self.n_spans * self.span_length / self.element_length:.3g} elements per wire: "
+                                 f"more than {MAX_ELEMENTS:g}; use longer elements or a shorter line")
         if self.element_length > self.span_length:
             raise ParameterError("element_length", self.element_length, "must not exceed the span length")
 
@@ -67,7 +82,9 @@ class WireParams:
 
     def __post_init__(self) -> None:
         check_positive("mass_per_length", self.mass_per_length)
+        check_plausible("mass_per_length", self.mass_per_length, 0.05, 20.0, "kg/m")
         check_positive("tension", self.tension)
+        check_plausible("tension", self.tension, 500.0, 200_000.0, "N")
         check_non_negative("EI", self.EI)
         check_positive("EA", self.EA)
 
@@ -101,8 +118,10 @@ class DropperParams:
         check_non_negative("EI", self.EI)
         if self.axial_stiffness is not None:
             check_positive("axial_stiffness", self.axial_stiffness)
+            check_plausible("axial_stiffness", self.axial_stiffness, 1e3, 1e10, "N/m")
         if self.spring_stiffness is not None:
             check_positive("spring_stiffness", self.spring_stiffness)
+            check_plausible("spring_stiffness", self.spring_stiffness, 1e3, 1e10, "N/m")
         check_non_negative("clamp_mass_contact", self.clamp_mass_contact)
         check_non_negative("clamp_mass_messenger", self.clamp_mass_messenger)
         if not isinstance(self.tension_only, bool):

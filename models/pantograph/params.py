@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from models.params import ParameterError, check_non_negative, check_positive
+from models.params import ParameterError, check_non_negative, check_plausible, check_positive
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,7 @@ class PantographParams:
                 raise ParameterError(name, getattr(self, name), f"needs {n} values, one per mass")
         for i, m in enumerate(self.masses):
             check_positive(f"masses[{i}]", m)
+            check_plausible(f"masses[{i}]", m, 0.1, 1000.0, "kg")
         for i, k in enumerate(self.stiffnesses):
             check_non_negative(f"stiffnesses[{i}]", k)
         for i, c in enumerate(self.dampings):
@@ -40,9 +41,11 @@ class PantographParams:
         if n > 1 and any(k == 0 for k in self.stiffnesses[:-1]):
             raise ParameterError("stiffnesses", self.stiffnesses, "links between masses need a stiffness > 0")
         check_non_negative("static_uplift", self.static_uplift)
+        check_plausible("static_uplift", self.static_uplift, 0.0, 5000.0, "N")
         if len(self.aero_coefficients) != 3:
             raise ParameterError("aero_coefficients", self.aero_coefficients, "needs three values (a, b, c)")
         check_positive("contact_stiffness", self.contact_stiffness)
+        check_plausible("contact_stiffness", self.contact_stiffness, 100.0, 1e8, "N/m")
 
     @property
     def n_masses(self) -> int:

@@ -13,6 +13,7 @@ from models.pantograph.params import PantographParams
 from models.params import (
     ParameterError,
     check_non_negative,
+    check_plausible,
     check_positive,
     check_range,
     from_mapping,
@@ -22,6 +23,8 @@ from models.params import (
 from models.timegrid import step_count, whole_multiple
 
 _PACKAGE = "models.presets"      # where the *.toml files are
+#: share of the contact wire's wave speed above which a run is warned about
+WAVE_SPEED_SHARE = 0.7
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,7 @@ class SimulationParams:
     def __post_init__(self) -> None:
         check_dropper_model(self.dropper_model)
         check_positive("speed_kmh", self.speed_kmh)
+        check_plausible("speed_kmh", self.speed_kmh, 0.0, 1000.0, "km/h")
         if self.duration is not None:
             check_positive("duration", self.duration)
         check_range("time_step", self.time_step, 1e-6, 0.05)
@@ -107,6 +111,18 @@ class Preset:
         out = self
         for key, value in dotted.items():
             out = replace_path(out, key, value)
+        return out
+
+    def warnings(self) -> list[str]:
+        """What is legal but unusual in this preset (printed before a run, kept in summary.json)."""
+        out = []
+        wire = self.catenary.contact_wire
+        wave = (wire.tension / wire.mass_per_length) ** 0.5
+        ratio = self.simulation.speed / wave
+        if ratio > WAVE_SPEED_SHARE:
+            out.append(f"simulation.speed_kmh = {self.simulation.speed_kmh:g}: {100 * ratio:.0f} % of the contact "
+                       f"wire's wave speed ({3.6 * wave:.0f} km/h); above {100 * WAVE_SPEED_SHARE:.0f} % the "
+                       "contact force grows quickly (EN 50119 recommends staying below it)")
         return out
 
     def with_dropper_model(self, name: str) -> Preset:

@@ -28,7 +28,8 @@ def test_both_solvers_write_the_same_results_folder(tmp_path):
     run_case(preset, options=SolverOptions(coupling=CouplingOptions(), build_dir=tmp_path / "fmus"),
              out=folders["cosim"])
     files = {name: sorted(p.name for p in f.iterdir()) for name, f in folders.items()}
-    assert files["mono"] == files["cosim"] == ["contact.csv", "inputs.toml", "summary.json", "timeseries.npz"]
+    assert files["mono"] == files["cosim"] == [".pantocat-results", "contact.csv", "inputs.toml", "summary.json",
+                                               "timeseries.npz"]
     series = {name: dict(np.load(f / "timeseries.npz")) for name, f in folders.items()}
     assert series["mono"].keys() == series["cosim"].keys()
     for key, mono in series["mono"].items():

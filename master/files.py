@@ -82,9 +82,12 @@ def output_lock(path: Path, option: str = "--out") -> Iterator[None]:
     at once. The kernel drops the lock of a killed process, so a lock is never stale."""
     path = Path(path).resolve()
     made = [p for p in reversed(path.parents) if not p.exists()]       # made here: removed if left empty
-    path.parent.mkdir(parents=True, exist_ok=True)
     lock = path.parent / f".{path.name}.lock"
-    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~UMASK)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~UMASK)
+    except OSError as err:
+        raise OutputError(option, path, f"cannot be written ({err.strerror})") from None
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

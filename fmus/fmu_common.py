@@ -59,6 +59,21 @@ class SlaveStateMixin:
         self.log(message, self.error_status)
         return False
 
+    def _check_step(self, current_time, step_size):
+        """The reason to refuse a step that FMI 2.0 does not allow, or None: after terminate, or at a
+        communication point other than where the last step ended."""
+        if getattr(self, "_terminated", False):
+            return "doStep after terminate"
+        if self._slave is None:
+            return None
+        now = self._slave.time
+        if abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
+            return f"communication point {current_time!r} s: the instance is at {now!r} s"
+        return None
+
+    def terminate(self):
+        self._terminated = True
+
     def _get_fmu_state(self):
         try:
             state = super()._get_fmu_state()

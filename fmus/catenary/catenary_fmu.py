@@ -6,22 +6,29 @@ the static start against the pantograph head given by three parameters; the moni
 folder where every dropper's force is written at terminate. Failures are logged and refused through
 the FMI status (do_step returns fmi2Discard), never raised.
 """
-from pythonfmu import Fmi2Slave
+from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from fmu_common import SlaveStateMixin, register_unit
 from models.interface import CATENARY, N_MONITORED
+from models.presets import load_preset
+
+_DEFAULT = load_preset(str(CATENARY["preset"].start))
 
 
 class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     error_status = Fmi2Status.error
     author = "pantocat"
     description = CATENARY.description
+    #: the default preset's step and duration, for hosts that take the step from the FMU
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.duration,
+                                           step_size=_DEFAULT.simulation.time_step)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._slave = None
         self._failed = None
+        self._terminated = False
         getters = {name: (lambda name=name: self._output(name)) for name in CATENARY.names("output")}
         getters["slack_droppers"] = lambda: int(self._output("slack_droppers"))
         for i in range(N_MONITORED):
@@ -68,6 +75,9 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     def do_step(self, current_time, step_size):
         if self._failed:
             return self._refuse(f"refusing to step: {self._failed}")
+        wrong = self._check_step(current_time, step_size)
+        if wrong:
+            return self._refuse(f"refusing to step: {wrong}")
         try:
             self._slave.do_step(step_size, self._inputs(self.position, self.speed, self.contact_force))
             return True
@@ -75,6 +85,7 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             return self._refuse(f"catenary step at t = {current_time} s refused: {err}")
 
     def terminate(self):
+        super().terminate()
         try:
             if self._slave is not None and self.results_folder:
                 self._slave.write_fields(self.results_folder)

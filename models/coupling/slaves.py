@@ -40,6 +40,8 @@ from models.timegrid import on_line, whole_multiple
 FIELDS_FILE = "catenary_fields.npz"
 #: largest jump of the position input from where the catenary's last step ended, m
 POSITION_TOLERANCE = 1e-6
+#: the largest contact force the catenary takes, N (a pantograph presses with 50–500 N)
+MAX_CONTACT_FORCE = 1e5
 
 
 class SlaveError(ValueError):
@@ -122,6 +124,9 @@ class CatenarySlave:
         position, speed, contact_force = inputs.position, inputs.speed, inputs.contact_force
         if not math.isfinite(contact_force) or not math.isfinite(speed):
             raise SlaveError(f"contact_force = {contact_force!r} N, speed = {speed!r} m/s: must be finite")
+        if not 0.0 <= contact_force <= MAX_CONTACT_FORCE:
+            raise SlaveError(f"contact_force = {contact_force!r} N: an upward force of at most "
+                             f"{MAX_CONTACT_FORCE:g} N is expected")
         length = self.model.length
         position = on_line(position, length)
         self._check_position(position)
@@ -266,6 +271,10 @@ class PantographSlave:
 
     def outputs(self) -> HeadSignals:
         return HeadSignals(self.force, self.head_height)
+
+    @property
+    def time(self) -> float:
+        return self.step_index * self.dt
 
     @property
     def head_height(self) -> float:

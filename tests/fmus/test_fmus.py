@@ -292,3 +292,44 @@ def test_serialized_state_restores_the_catenary(fmus, tmp_path):
         assert abs(fmu.get_reals(["wire_height"])[0] - before[0]) > 1e-9    # the wire has moved on
         fmu.set_state(fmu.slave.deSerializeFMUstate(blob))
         assert fmu.get_reals(["wire_height", "predicted_height"]) == before
+
+
+def test_fmi_misuse_is_refused_with_a_logged_error(fmus, tmp_path):
+    """FMI 2.0 says what a step may be: a contact force out of range, a jump of the communication
+    point and a step after terminate are refused (fmi2Discard) with a logged message; the vehicle
+    refuses a speed that is not a number."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 50.0, "speed": 0.0})
+        for force in (-500.0, 1e9, 1e300):
+            fmu.set(contact_force=force)
+            with pytest.raises(FmuError) as err:
+                fmu.do_step(0.0, h)
+            assert err.value.status == 2 and "contact_force" in fmu.messages[-1]
+        fmu.set(contact_force=120.0)
+        with pytest.raises(FmuError):
+            fmu.do_step(3.0, h)                                   # the instance is at 0 s
+        assert "communication point" in fmu.messages[-1]
+        fmu.do_step(0.0, h)
+        fmu.slave.terminate()
+        fmu._terminated = True
+        with pytest.raises(FmuError):
+            fmu.do_step(h, h)
+        assert "after terminate" in fmu.messages[-1]
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        fmu.setup({"start_position": 0.0, "speed": float("nan")})
+        with pytest.raises(FmuError):
+            fmu.do_step(0.0, h)
+        assert "speed" in fmu.messages[-1]
+
+
+def test_fmus_declare_a_default_experiment(fmus):
+    from fmpy import read_model_description
+    from models.presets import load_preset
+    default = load_preset("seed-350")
+    for name in ("PantocatCatenary", "PantocatPantograph"):
+        experiment = read_model_description(str(fmus[name])).defaultExperiment
+        assert float(experiment.stepSize) == default.simulation.time_step
+        assert float(experiment.stopTime) == default.duration

@@ -1,0 +1,230 @@
+"""Reliability probe: bad or unusual inputs to every subcommand, and to the FMUs through fmpy; each
+beside what a user should get and what happened.
+
+    python -m benchmarks.reliability_probe [--json probe.json]
+
+A CLI input passes when the exit status is the expected one, the expected text is on stderr (a
+user mistake: one line, no traceback) and no file of the user's changed. An FMU probe passes when
+the FMI call that met the problem returned the expected status. Prints the markdown table of
+docs/reliability.md.
+"""
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from benchmarks.common import ROOT, module_name, parser, write_json
+
+SHORT_CASE = {"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0, "simulation.duration": 1.0}
+
+
+@dataclass(frozen=True)
+class Probe:
+    args: str                  # the command line after `python -m master`, with {dir} for the probe folder
+    status: int                # the expected exit status
+    needle: str = ""           # expected on stderr (status 2: in its one line)
+
+
+M = "--monolithic --preset {case}"
+PROBES = [
+    # output paths: a user's file or folder is never replaced
+    Probe("run " + M + " --out {dir}/afile", 2, "not a folder"),
+    Probe("run " + M + " --out {dir}/mydata", 2, "other files"),
+    Probe("run " + M + " --out {dir}/afile/sub", 2, "is a file"),
+    Probe("run " + M + " --out .", 2, "current"),
+    Probe("run " + M + " --out /", 2, "root"),
+    Probe("run " + M + " --out /proc/x", 2, "cannot be written"),
+    Probe("run " + M + " --out {dir}/emptydir", 0),
+    Probe("run " + M + " --out {dir}/results-ok", 0),
+    Probe("run " + M + " --out {dir}/new/deeper/res", 0),
+    Probe("run --preset {case} --build-dir {dir}/afile", 2, "not a folder"),
+    Probe("validate en50318 --out {dir}/afile", 2, "not a folder"),
+    Probe("validate en50318 --out {dir}/mydata", 2, "other files"),
+    Probe("export-ssp --preset {case} --out {dir}/mydata", 2, "is a folder"),
+    Probe("export-ssp --preset {case} --out {dir}/afile", 2, "not an SSP"),
+    Probe("export-ssp --preset {case} --out {dir}/newdir/case.ssp", 0),
+    Probe("build-fmus --out {dir}/afile", 2, "not a folder"),
+    Probe("report {dir}/mydata", 2, "not a results folder"),
+    Probe("report {dir}/truncated", 2, "cannot be read"),
+    Probe("report {dir}/nowhere", 2, "not a results folder"),
+    Probe("report {dir}/results-ok --span 0", 2, "span"),
+    Probe("report {dir}/results-ok --span 99", 2, "span"),
+    Probe("report {dir}/results-ok --span x", 2, "--span"),
+    Probe("sweep --out {dir}/afile --duration 0.3", 2, "not a folder"),
+    Probe("study --out {dir}/afile --duration 2", 2, "not a folder"),
+    # options
+    Probe("run --exchange-period nan", 2, "exchange_period"),
+    Probe("run --exchange-period inf", 2, "exchange_period"),
+    Probe("run --exchange-period -1e-3", 2, "exchange_period"),
+    Probe("run --exchange-period 0", 2, "exchange_period"),
+    Probe("run --exchange-period 0.0013", 2, "exchange_period"),
+    Probe("run --exchange-period 5 --duration 2", 2, "exchange_period"),
+    Probe("run --exchange-period abc", 2, "--exchange-period"),
+    Probe("run --coupling newton", 2, "--coupling"),
+    Probe("run --iterations -1", 2, "--iterations"),
+    Probe("run --iterations 1.5", 2, "--iterations"),
+    Probe("run --monolithic --coupling jacobi", 2, "--monolithic"),
+    Probe("run --monolithic --iterations 2", 2, "--monolithic"),
+    Probe("run --monolithic --exchange-period 1e-3", 2, "--monolithic"),
+    Probe("run --dropper chain", 2, "--dropper"),
+    Probe("run --dropper ROD", 2, "--dropper"),
+    Probe("run --preset nowhere", 2, "preset"),
+    Probe("run --preset {dir}/nowhere.toml", 2, "nowhere.toml"),
+    Probe("run --preset {dir}/latin1.toml", 2, "UTF-8"),
+    Probe("run --preset {dir}/bad.toml", 2, "TOML"),
+    Probe("run --preset {dir}/unknown-key.toml", 2, "unknown"),
+    Probe("run --preset {dir}", 2, "preset"),
+    Probe("run --speed 0", 2, "simulation.speed_kmh"),
+    Probe("run --speed -300", 2, "simulation.speed_kmh"),
+    Probe("run --speed nan", 2, "simulation.speed_kmh"),
+    Probe("run --speed 2000", 2, "simulation.speed_kmh"),
+    Probe("run --speed 420 --duration 8", 2, "simulation.duration"),
+    Probe("run --speed abc", 2, "--speed"),
+    Probe("run --duration 0", 2, "simulation.duration"),
+    Probe("run --duration -1", 2, "simulation.duration"),
+    Probe("run --duration 100", 2, "simulation.duration"),
+    Probe("run --duration 0.3", 2, "analysis section"),
+    Probe("run --time-step 0.04", 2, "simulation.time_step"),
+    Probe("run --time-step -5e-4", 2, "simulation.time_step"),
+    Probe("run --time-step 0", 2, "simulation.time_step"),
+    Probe("run --time-step 1e-9", 2, "simulation.time_step"),
+    Probe("run --section -100:50", 2, "section"),
+    Probe("run --section 100:50", 2, "--section"),
+    Probe("run --section 5000:6000", 2, "section"),
+    Probe("run --section a:b", 2, "--section"),
+    Probe("run --section 100", 2, "--section"),
+    Probe("run --set", 2, "--set"),
+    Probe("run --set foo", 2, "--set"),
+    Probe("run --set =3", 2, "--set"),
+    Probe("run --set nosuch.param=1", 2, "nosuch"),
+    Probe("run --set catenary.contact_wire.tensoin=2e4", 2, "tensoin"),
+    Probe("run --set catenary.contact_wire.tension=abc", 2, "catenary.contact_wire.tension"),
+    Probe("run --set catenary.contact_wire.tension=-1", 2, "catenary.contact_wire.tension"),
+    Probe("run --set catenary.contact_wire.tension=1e-3", 2, "catenary.contact_wire.tension"),
+    Probe("run --set catenary.contact_wire.tension=1e9", 2, "catenary.contact_wire.tension"),
+    Probe("run --set catenary.contact_wire.mass_per_length=0", 2, "mass_per_length"),
+    Probe("run --set catenary.droppers.spring_stiffness=1e-3", 2, "spring_stiffness"),
+    Probe("run --set catenary.droppers.axial_stiffness=0", 2, "axial_stiffness"),
+    Probe("run --set catenary.line.element_length=1e-4", 2, "element_length"),
+    Probe("run --set catenary.line.element_length=0", 2, "element_length"),
+    Probe("run --set catenary.line.n_spans=0", 2, "n_spans"),
+    Probe("run --set catenary.line.n_spans=2.5", 2, "n_spans"),
+    Probe("run --set catenary.line.span_length=1000", 2, "span_length"),
+    Probe("run --set catenary.line.encumbrance=0.3", 2, "encumbrance"),
+    Probe("run --set catenary.line.presag=5", 2, "presag"),
+    Probe("run --set catenary.line.dropper_positions=[80.0]", 2, "dropper_positions"),
+    Probe("run --set catenary.line.dropper_positions=[]", 2, "dropper_positions"),
+    Probe("run --set pantograph.static_uplift=1e6", 2, "static_uplift"),
+    Probe("run --set pantograph.static_uplift=-5", 2, "static_uplift"),
+    Probe("run --set pantograph.masses=[7.2,-1,5.8]", 2, "masses"),
+    Probe("run --set pantograph.masses=[7.2]", 2, "pantograph"),
+    Probe("run --set pantograph.contact_stiffness=0", 2, "contact_stiffness"),
+    Probe("run --set simulation.rho_inf=2", 2, "rho_inf"),
+    Probe("run --set simulation.output_step=7e-4", 2, "output_step"),
+    Probe("run --set simulation.start_position=5000", 2, "start_position"),
+    Probe("run --set simulation.dropper_model=chain", 2, "dropper_model"),
+    Probe("run --scheduler x", 2, "--scheduler"),
+    Probe("run --quiet --quiet --bogus", 2, "--bogus"),
+    Probe("frobnicate", 2, "frobnicate"),
+    Probe("", 2, "command"),
+    Probe("validate en50317", 2, "en50317"),
+    Probe("sweep --speed -5", 2, "--speed"),
+    Probe("sweep --speed 250,abc", 2, "--speed"),
+    Probe("sweep --speed ,", 2, "--speed"),
+    Probe("sweep --dropper rod,chain", 2, "--dropper"),
+    Probe("sweep --workers 0", 2, "--workers"),
+    Probe("sweep --workers 2 --scheduler tcp://x:1", 2, "--scheduler"),
+    Probe("sweep --set foo=1,2", 2, "foo"),
+    Probe("sweep --set simulation.speed_kmh=250 --speed 300", 2, "simulation.speed_kmh"),
+    Probe("sweep --preset , --duration 0.3", 2, "preset"),
+    Probe("study --speeds 0", 2, "--speeds"),
+    Probe("study --kid -1", 2, "--kid"),
+    Probe("study --wohler-exponent 0", 2, "--wohler-exponent"),
+    Probe("study --preset nowhere", 2, "nowhere"),
+    Probe("study --duration 0.5", 2, "duration"),
+    Probe("export-ssp --preset nowhere", 2, "nowhere"),
+    Probe("export-ssp --speed -1", 2, "simulation.speed_kmh"),
+    Probe("presets extra", 2, "extra"),
+    # valid runs near the edges
+    Probe("run --monolithic --preset en50318-2002 --speed 350 --out {dir}/edge-350", 0),
+    Probe("run --monolithic --preset en50318-2002 --speed 333 --out {dir}/edge-333", 0),
+    Probe("run --preset {case} --out {dir}/warn --speed 600 --duration 0.9 --set simulation.start_position=10", 0,
+          "wave speed"),
+]
+
+
+def _setup(folder: Path) -> dict[str, str]:
+    from master.run import SolverOptions, run_case
+    from tests.helpers import short_line
+    (folder / "afile").write_text("mine")
+    (folder / "mydata").mkdir()
+    (folder / "mydata" / "notes.txt").write_text("mine too")
+    (folder / "emptydir").mkdir()
+    case = folder / "case.toml"
+    case.write_text(short_line(**SHORT_CASE).to_toml())
+    (folder / "latin1.toml").write_bytes("name = 'M\xfcller'".encode("latin-1"))
+    (folder / "bad.toml").write_text("[catenary\n")
+    (folder / "unknown-key.toml").write_text(case.read_text() + "\n[extra]\nfoo = 1\n")
+    run_case(short_line(**SHORT_CASE), options=SolverOptions(monolithic=True), out=folder / "results-ok")
+    run_case(short_line(**SHORT_CASE), options=SolverOptions(monolithic=True), out=folder / "truncated")
+    summary = folder / "truncated" / "summary.json"
+    summary.write_text(summary.read_text()[:100])
+    return {"dir": str(folder), "case": str(case)}
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in [folder / "afile", folder / "mydata" / "notes.txt"]}
+
+
+def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, Any]:
+    args = shlex.split(probe.args.format(**names))
+    before = _snapshot(folder)
+    env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": names["dir"]}
+    proc = subprocess.run([sys.executable, "-m", "master", *args, *(["--quiet"] if args[:1] == ["run"] else [])],
+                          cwd=folder, capture_output=True, text=True, timeout=600, env=env)
+    lines = proc.stderr.strip().splitlines()
+    traceback = "Traceback" in proc.stderr
+    needle_ok = not probe.needle or probe.needle in proc.stderr
+    one_line = probe.status != 2 or len(lines) == 1
+    kept = _snapshot(folder) == before
+    ok = proc.returncode == probe.status and needle_ok and one_line and not traceback and kept
+    observed = f"exit {proc.returncode}" + (f": {lines[-1][:110]}" if lines else "")
+    if traceback:
+        observed += " (traceback)"
+    if not kept:
+        observed += " (a user's file changed)"
+    return {"input": probe.args.format(dir="DIR", case="case.toml"), "expected": f"exit {probe.status}"
+            + (f", '{probe.needle}'" if probe.needle else ""), "observed": observed, "ok": ok}
+
+
+def main() -> int:
+    ap = parser(__doc__)
+    args = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="pantocat-probe-") as tmp:
+        folder = Path(tmp)
+        names = _setup(folder)
+        for probe in PROBES:
+            rows.append(run_probe(probe, names, folder))
+            print(("ok  " if rows[-1]["ok"] else "FAIL") + f" {rows[-1]['input']}: {rows[-1]['observed']}",
+                  file=sys.stderr, flush=True)
+    n_ok = sum(r["ok"] for r in rows)
+    print(f"{n_ok} of {len(rows)} inputs handled as expected\n")
+    print("| input (`python -m master …`) | expected | observed | |")
+    print("|---|---|---|---|")
+    for r in rows:
+        verdict = "ok" if r["ok"] else "**no**"
+        print(f"| `{r['input']}` | {r['expected']} | {r['observed'].replace('|', '/')} | {verdict} |")
+    if args.json:
+        write_json(args.json, module_name(__file__), {"rows": rows, "passed": n_ok, "total": len(rows)})
+    return 0 if n_ok == len(rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

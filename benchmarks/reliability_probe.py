@@ -116,7 +116,7 @@ PROBES = [
     Probe("run --set catenary.line.n_spans=0", 2, "n_spans"),
     Probe("run --set catenary.line.n_spans=2.5", 2, "n_spans"),
     Probe("run --set catenary.line.span_length=1000", 2, "span_length"),
-    Probe("run --set catenary.line.encumbrance=0.3", 2, "encumbrance"),
+    Probe("run --preset en50318-2002 --set catenary.line.encumbrance=0.3", 2, "encumbrance"),
     Probe("run --set catenary.line.presag=5", 2, "presag"),
     Probe("run --set catenary.line.dropper_positions=[80.0]", 2, "dropper_positions"),
     Probe("run --set catenary.line.dropper_positions=[]", 2, "dropper_positions"),
@@ -186,7 +186,8 @@ def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, An
     args = shlex.split(probe.args.format(**names))
     before = _snapshot(folder)
     env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": names["dir"]}
-    proc = subprocess.run([sys.executable, "-m", "master", *args, *(["--quiet"] if args[:1] == ["run"] else [])],
+    quiet = ["--quiet"] if args[:1] == ["run"] and not (probe.status == 0 and probe.needle) else []
+    proc = subprocess.run([sys.executable, "-m", "master", *args, *quiet],
                           cwd=folder, capture_output=True, text=True, timeout=600, env=env)
     lines = proc.stderr.strip().splitlines()
     traceback = "Traceback" in proc.stderr

@@ -283,8 +283,9 @@ def _check_cluster_options(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from master.sweep import TABLE, cross_product, run_sweep
+    from master.sweep import TABLE, check_out_folder, cross_product, run_sweep
     _check_cluster_options(args)
+    check_out_folder(args.out)
     values = _sweep_values(args)
     common: dict[str, object] = {}
     for name, value in (("simulation.duration", args.duration), ("simulation.time_step", args.time_step)):
@@ -319,7 +320,9 @@ def _numbers(name: str, tokens: list[str] | None) -> list[float] | None:
 
 def cmd_study(args: argparse.Namespace) -> int:
     from master import study
+    from master.sweep import check_out_folder
     _check_cluster_options(args)
+    check_out_folder(args.out)
     if not args.wohler_exponent > 0:
         raise UsageError(f"--wohler-exponent {args.wohler_exponent}: must be > 0")
     from models.presets import load_preset

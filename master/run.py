@@ -51,8 +51,9 @@ MAX_STEPS = 20_000_000
 
 def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> None:
     """Raise ParameterError unless ``preset`` can be run and analysed: a bounded number of steps and
-    record size, an analysis section within the travelled part of the line, and a time step (or
-    output step) fine enough for the 0–20 Hz statistics. Called before any simulation starts."""
+    record size, an analysis section within the travelled part of the line, a line whose static
+    shape can be found, and a time step (or output step) fine enough for the 0–20 Hz statistics.
+    Called before any simulation starts."""
     from master.analysis import CUTOFF_HZ, default_section
     sim, line = preset.simulation, preset.catenary.line
     n_steps = step_count(preset.duration, sim.time_step)
@@ -77,6 +78,9 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
     elif section[1] < start or section[0] > end:
         raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
                              f"the pantograph runs over {start:g}–{end:.1f} m only")
+    from models.catenary.geometry import build_stations
+    from models.catenary.statics import find_shape
+    find_shape(preset.catenary, build_stations(line))       # a line that cannot hang (e.g. its encumbrance)
     step = sim.output_step or sim.time_step
     if not step < 0.5 / CUTOFF_HZ:
         raise ParameterError("simulation.time_step", step, f"too coarse for the 0–{CUTOFF_HZ:g} Hz analysis "

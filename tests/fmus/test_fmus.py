@@ -327,6 +327,7 @@ def test_fmi_misuse_is_refused_with_a_logged_error(fmus, tmp_path):
 
 def test_fmus_declare_a_default_experiment(fmus):
     from fmpy import read_model_description
+
     from models.presets import load_preset
     default = load_preset("seed-350")
     for name in ("PantocatCatenary", "PantocatPantograph"):

@@ -193,16 +193,19 @@ assert set(CATENARY_INPUTS) <= set(CATENARY.names("input")) and set(WIRE_OUTPUTS
 assert set(PANTOGRAPH_INPUTS) <= set(PANTOGRAPH.names("input")) and set(HEAD_OUTPUTS) <= set(PANTOGRAPH.names("output"))
 
 
-def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = ""
+def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = "", overrides: str = ""
                    ) -> tuple[dict[str, Any], dict[str, Any]]:
     """The parameters of the catenary and pantograph FMUs for ``preset`` (read by the FMUs from
-    ``preset_ref``, a shipped name or a TOML file): the catenary starts statically pressed by the
-    preset's pantograph head."""
+    ``preset_ref``, a shipped name or a TOML file, changed by ``overrides``): the catenary starts
+    statically pressed by the preset's pantograph head."""
     head = preset_static_head(preset)
     catenary = {"preset": preset_ref, "static_start": True, "head_free_height": head.free_height,
                 "head_compliance": head.compliance, "contact_stiffness": head.contact_stiffness,
                 "results_folder": results_folder}
-    return catenary, {"preset": preset_ref}
+    pantograph: dict[str, Any] = {"preset": preset_ref}
+    if overrides:
+        catenary["overrides"] = pantograph["overrides"] = overrides
+    return catenary, pantograph
 
 
 class _FmuPort:

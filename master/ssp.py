@@ -41,13 +41,14 @@ def _value(v: bool | int | float | str) -> str:
     return f"<ssv:String value={quoteattr(str(v))}/>"
 
 
-def system_structure(preset_ref: str, preset: Preset) -> str:
-    """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``)."""
+def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") -> str:
+    """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``,
+    changed by the FMUs' ``overrides``)."""
     sim = preset.simulation
     cat = CatenarySlave(preset)
     force0 = cat.initialize(position=sim.start_position, speed=sim.speed, head=preset_static_head(preset))
     wire = cat.outputs()
-    cat_par, pan_par = fmu_parameters(preset, preset_ref)
+    cat_par, pan_par = fmu_parameters(preset, preset_ref, overrides=overrides)
     params: dict[str, dict[str, bool | int | float | str]] = {
         "vehicle": {"start_position": float(sim.start_position), "speed": float(sim.speed)},
         "catenary": {**cat_par, "position": float(sim.start_position), "speed": float(sim.speed),
@@ -89,7 +90,8 @@ def system_structure(preset_ref: str, preset: Preset) -> str:
     return "\n".join(lines) + "\n"
 
 
-def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> Path:
+def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEFAULT_BUILD_DIR, *,
+               overrides: str = "") -> Path:
     """Write ``out`` (.ssp): SystemStructure.ssd plus resources/*.fmu."""
     out = Path(out)
     check_ssp_out(out)
@@ -98,7 +100,7 @@ def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEF
     tmp = out.with_name(f".{out.name}.tmp")
     try:
         with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset))
+            z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset, overrides=overrides))
             for fmu in SOURCES.values():
                 z.write(fmus[fmu], f"resources/{fmu}.fmu")
         tmp.replace(out)
@@ -125,14 +127,17 @@ def check_ssp_out(out: Path) -> None:
 
 def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:
     """Export ``preset`` (given on the command line as ``preset_arg``, then changed) to ``out``. The
-    FMUs read the preset from a file: the shipped name when unchanged, else the resolved preset
-    written beside the SSP file (``NAME.preset.toml``). Returns the SSP path and the preset reference."""
-    from models.presets import load_preset
+    SSP carries the preset itself: a shipped preset's name and the FMUs' ``overrides`` that turn it
+    into ``preset``, so that the SSP can be moved. Only a preset that no overrides can express (a
+    value unset that the shipped one sets) is written beside the SSP file (``NAME.preset.toml``)
+    and bound by its path. Returns the SSP path and the preset reference."""
+    from models.presets import available_presets, load_preset
     check_ssp_out(Path(out))
-    ref = preset_arg
-    if preset != load_preset(preset_arg) or Path(preset_arg).suffix == ".toml":
-        toml = Path(out).with_suffix(".preset.toml").resolve()
-        toml.parent.mkdir(parents=True, exist_ok=True)
-        toml.write_text(preset.to_toml(), encoding="utf-8")
-        ref = str(toml)
-    return export_ssp(ref, preset, out, build_dir), ref
+    base_name = preset_arg if preset_arg in available_presets() else "seed-350"
+    overrides = preset.overrides_from(load_preset(base_name))
+    if overrides is not None and load_preset(base_name).with_overrides(overrides) == preset:
+        return export_ssp(base_name, preset, out, build_dir, overrides=overrides), base_name
+    toml = Path(out).with_suffix(".preset.toml").resolve()
+    toml.parent.mkdir(parents=True, exist_ok=True)
+    toml.write_text(preset.to_toml(), encoding="utf-8")
+    return export_ssp(str(toml), preset, out, build_dir), str(toml)

@@ -131,8 +131,30 @@ class Preset:
 
     def with_overrides(self, text: str) -> Preset:
         """A copy changed by ``name = value`` TOML lines with dotted names (the FMUs' ``overrides``
-        parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused."""
-        return self.replace(**parse_overrides(text))
+        parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused. The
+        changes are applied together and the result validated once, so their order is free."""
+        changes = parse_overrides(text)
+        data = self.to_dict()
+        for name, value in changes.items():
+            try:
+                _lookup(self, name)
+            except AttributeError:
+                raise ParameterError(name, value, "unknown parameter") from None
+            *parents, last = name.split(".")
+            table = data
+            for part in parents:
+                table = table.setdefault(part, {})
+            table[last] = value
+        return from_mapping(Preset, data)
+
+    def overrides_from(self, base: Preset) -> str | None:
+        """The ``overrides`` text that turns ``base`` into this preset (None when a value set in
+        ``base`` is unset here, which TOML cannot say)."""
+        mine, theirs = _flat(self.to_dict()), _flat(base.to_dict())
+        if set(theirs) - set(mine):
+            return None
+        return "".join(f"{name} = {_dump_value(value)}\n" for name, value in mine.items()
+                       if theirs.get(name, _MISSING) != value)
 
     def to_dict(self) -> dict[str, Any]:
         return to_mapping(self)
@@ -140,6 +162,22 @@ class Preset:
     def to_toml(self) -> str:
         """The resolved preset as TOML text (readable back by :func:`load_preset`)."""
         return _dump_toml(self.to_dict())
+
+
+_MISSING = object()
+
+
+def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Dotted name -> value of a preset's mapping (its ``assumed`` notes left out)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if not prefix and key == "assumed":
+            continue
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
 
 
 def _lookup(record: Any, dotted: str) -> Any:

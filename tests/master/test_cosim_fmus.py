@@ -29,18 +29,28 @@ def test_iterations_through_fmus_free_their_states(tmp_path):
 
 
 def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
-    """The exported SSP, run by libcosim's fixed-step algorithm, gives the contact force of the
-    master's Jacobi ordering at the same exchange period (both step every unit from t_n values)."""
+    """The exported SSP, moved to another folder and run by libcosim's fixed-step algorithm, gives
+    the contact force of the master's Jacobi ordering with the force held (both step every unit
+    from t_n values)."""
     pytest.importorskip("libcosimpy")
+    import shutil
+    import zipfile
+
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
-    from master.ssp import export_ssp
+    from master.ssp import export_case
     preset = short_line(**CASE)
-    toml = tmp_path / "case.toml"
-    toml.write_text(preset.to_toml())
-    ssp = export_ssp(str(toml), preset, tmp_path / "case.ssp", build_dir=tmp_path / "fmus")
+    written, ref = export_case(preset, "en50318-2002", tmp_path / "made" / "case.ssp", build_dir=tmp_path / "fmus")
+    assert ref == "en50318-2002"                                   # the preset travels inside the SSP
+    assert not list((tmp_path / "made").glob("*.toml"))
+    ssd = zipfile.ZipFile(written).read("SystemStructure.ssd").decode()
+    assert str(tmp_path) not in ssd and "catenary.line.n_spans = 4" in ssd.replace("&#10;", "\n")
+    ssp = tmp_path / "moved" / "case.ssp"                          # the SSP works where it is moved to
+    ssp.parent.mkdir()
+    shutil.move(written, ssp)
+    shutil.rmtree(tmp_path / "made")
     log_output_level(CosimLogLevel.WARNING)
     h = preset.simulation.time_step
     execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))

@@ -3,30 +3,12 @@ registered from its declaration in :mod:`models.interface`, failure reporting, a
 which holds the registered variables plus the whole internal state of the slave (``self._slave``),
 serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
 into fmi2Fatal)."""
-import os
 import pickle
-import sys
 import traceback
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
 
 from models.interface import Unit
-
-
-def use_own_package(resources):
-    """Make the physics package be imported from this instance's ``resources``: an earlier instance
-    of the FMU in this process may have imported it from a folder that is gone (hosts extract every
-    instance to a new folder and remove it when the instance is freed)."""
-    package = _PACKAGE
-    module = sys.modules.get(package)
-    origin = getattr(module, "__file__", None) or ""
-    if module is not None and resources and not os.path.exists(origin):
-        for name in [n for n in sys.modules if n == package or n.startswith(package + ".")]:
-            del sys.modules[name]
-
-
-#: the physics package's name inside the FMU (the build renames ``models``)
-_PACKAGE = Unit.__module__.split(".")[0]
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -57,14 +56,13 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
         if not script.exists():
             raise FileNotFoundError(f"FMU source {script} is missing: build from a checkout of the repository")
     build_dir.mkdir(parents=True, exist_ok=True)
-    global DEFAULT_EXPERIMENT
-    DEFAULT_EXPERIMENT = _default_experiments()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(FMU_COMMON.parent),
+                                                       os.environ.get("PYTHONPATH", "")]))
     for name, script in FMU_SOURCES.items():
         with tempfile.TemporaryDirectory() as tmp:
-            stage = Path(tmp) / "stage"
-            sources = _stage(stage, script)
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(stage), os.environ.get("PYTHONPATH", "")]))
-            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(sources[0]), *map(str, sources[1:]),
+            staging = Path(tmp) / "models"
+            shutil.copytree(ROOT / "models", staging, ignore=shutil.ignore_patterns("__pycache__"))
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging), str(FMU_COMMON),
                    "-d", tmp, "--handle-state", "--serialize-state"]
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
             built = Path(tmp) / f"{name}.fmu"
@@ -75,52 +73,6 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             shutil.copyfile(built, partial)
             os.replace(partial, out[name])
     return out
-
-
-#: the name the physics package has inside the FMUs: a host's own package named ``models`` (a
-#: common name) is then no obstacle, and the FMUs never run the host's copy of ours
-BUNDLED_PACKAGE = "pantocat_models"
-#: script stem -> (class, stop time s, step s) of the FMUs' DefaultExperiment, set by build_fmus
-DEFAULT_EXPERIMENT: dict[str, tuple[str, float, float]] = {}
-_MODELS_NAME = re.compile(r"\bmodels(?=[. ])")
-
-
-def _bundled(text: str) -> str:
-    """Python source with the package ``models`` renamed to :data:`BUNDLED_PACKAGE`."""
-    out = []
-    for line in text.splitlines(keepends=True):
-        stripped = line.lstrip()
-        if stripped.startswith(("from models", "import models")) or '"models.' in line:
-            line = _MODELS_NAME.sub(BUNDLED_PACKAGE, line)
-        out.append(line)
-    return "".join(out)
-
-
-def _stage(stage: Path, script: Path) -> list[Path]:
-    """The FMU's sources in ``stage``: the wrapper script, the physics package as
-    :data:`BUNDLED_PACKAGE` and the common module, their imports renamed."""
-    stage.mkdir()
-    package = stage / BUNDLED_PACKAGE
-    shutil.copytree(ROOT / "models", package, ignore=shutil.ignore_patterns("__pycache__"))
-    for path in [*package.rglob("*.py"), *(stage / p.name for p in (script, FMU_COMMON))]:
-        source = path if path.exists() else (script if path.name == script.name else FMU_COMMON)
-        path.write_text(_bundled(source.read_text(encoding="utf-8")), encoding="utf-8")
-    experiment = DEFAULT_EXPERIMENT.get(script.stem)
-    if experiment:
-        with open(stage / script.name, "a", encoding="utf-8") as fh:
-            fh.write(f"\n\nfrom pythonfmu import DefaultExperiment as _DefaultExperiment  # noqa: E402\n"
-                     f"{experiment[0]}.default_experiment = _DefaultExperiment(start_time=0.0, "
-                     f"stop_time={experiment[1]!r}, step_size={experiment[2]!r})\n")
-    return [stage / script.name, package, stage / FMU_COMMON.name]
-
-
-def _default_experiments() -> dict[str, tuple[str, float, float]]:
-    """The DefaultExperiment of each model FMU: the default preset's duration and time step."""
-    from models.interface import CATENARY
-    from models.presets import load_preset
-    default = load_preset(str(CATENARY["preset"].start))
-    values = (default.duration, default.simulation.time_step)
-    return {"catenary_fmu": ("PantocatCatenary", *values), "pantograph_fmu": ("PantocatPantograph", *values)}
 
 
 def _declare_dependencies(fmu: Path) -> None:

@@ -6,21 +6,26 @@ the static start against the pantograph head given by three parameters; the moni
 folder where every dropper's force is written at terminate. Failures are logged and refused through
 the FMI status (do_step returns fmi2Discard), never raised.
 """
-from pythonfmu import Fmi2Slave
+from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit, use_own_package
+from fmu_common import SlaveStateMixin, register_unit
 from models.interface import CATENARY, N_MONITORED
+from models.presets import load_preset
+
+_DEFAULT = load_preset(str(CATENARY["preset"].start))
 
 
 class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     error_status = Fmi2Status.error
     author = "pantocat"
     description = CATENARY.description
+    #: the default preset's step and duration, for hosts that take the step from the FMU
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.duration,
+                                           step_size=_DEFAULT.simulation.time_step)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        use_own_package(self.resources)
         self._slave = None
         self._failed = None
         self._terminated = False

@@ -7,21 +7,26 @@ Parameters: a preset (or TOML file) whose ``[pantograph]`` table and time step a
 (``start_wire_height`` when ``use_start_wire_height``, else the input). Failures are logged and
 refused, never raised.
 """
-from pythonfmu import Fmi2Slave
+from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit, use_own_package
+from fmu_common import SlaveStateMixin, register_unit
 from models.interface import PANTOGRAPH, record_names
+from models.presets import load_preset
+
+_DEFAULT = load_preset(str(PANTOGRAPH["preset"].start))
 
 
 class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
     error_status = Fmi2Status.error
     author = "pantocat"
     description = PANTOGRAPH.description
+    #: the default preset's step and duration, for hosts that take the step from the FMU
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_DEFAULT.duration,
+                                           step_size=_DEFAULT.simulation.time_step)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        use_own_package(self.resources)
         self._slave = None
         self._failed = None
         self._terminated = False

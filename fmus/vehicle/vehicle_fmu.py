@@ -3,7 +3,7 @@ line, for importers that have no vehicle model of their own (the SSP export uses
 are declared in models.interface.VEHICLE."""
 import math
 
-from pythonfmu import Fmi2Slave
+from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from fmu_common import register_unit
@@ -13,6 +13,7 @@ from models.interface import VEHICLE
 class PantocatVehicle(Fmi2Slave):
     author = "pantocat"
     description = VEHICLE.description
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=8.0, step_size=1e-3)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

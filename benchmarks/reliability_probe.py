@@ -159,6 +159,81 @@ PROBES = [
 ]
 
 
+@dataclass(frozen=True)
+class FmuProbe:
+    name: str
+    code: str                  # run with ``fmu`` an FmuInstance of ``unit`` (set up by the code itself)
+    unit: str = "PantocatCatenary"
+    expected: str = "fmi2Discard"
+
+
+CAT = {"preset": "en50318-2002", "overrides": "simulation.start_position = 50.0"}
+FMU_PROBES = [
+    FmuProbe("unknown preset", "fmu.setup({'preset': 'nope'}, {})", expected="fmi2Error"),
+    FmuProbe("unknown override name", "fmu.setup({'overrides': 'catenary.contact_wire.tensoin = 1.0'}, {})",
+             expected="fmi2Error"),
+    FmuProbe("overrides not TOML", "fmu.setup({'overrides': 'a = = 1'}, {})", expected="fmi2Error"),
+    FmuProbe("override out of range", "fmu.setup({'overrides': 'catenary.contact_wire.tension = -1.0'}, {})",
+             expected="fmi2Error"),
+    FmuProbe("static start without a head", "fmu.setup({'static_start': True}, {})", expected="fmi2Error"),
+    FmuProbe("monitor span 0", "fmu.setup({'monitor_span': 0}, {})", expected="fmi2Error"),
+    FmuProbe("contact force -500 N", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=-500.0); "
+             "fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("contact force 1e300 N", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=1e300); "
+             "fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("contact force NaN", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=float('nan')); "
+             "fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("position jump", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(position=80.0); "
+             "fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("position off the line", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(position=1e4); "
+             "fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("communication point jump 0 -> 3 s", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.do_step(3.0, 5e-4)"),
+    FmuProbe("step not a multiple of the time step", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
+             "fmu.do_step(0.0, 7e-4)"),
+    FmuProbe("doStep after terminate", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.slave.terminate(); "
+             "fmu._terminated = True; fmu.do_step(0.0, 5e-4)"),
+    FmuProbe("garbage FMU state", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
+             "fmu.set_state(fmu.slave.deSerializeFMUstate(b'garbage' * 10)); fmu.do_step(0.0, 5e-4)",
+             expected="fmi2Error"),
+    FmuProbe("valid steps", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=100.0); "
+             "fmu.do_step(0.0, 5e-4)", expected="OK"),
+    FmuProbe("pantograph: bad mass list", "fmu.setup({'overrides': 'pantograph.masses = [7.2, -1.0, 5.8]'}, {})",
+             unit="PantocatPantograph", expected="fmi2Error"),
+    FmuProbe("pantograph: negative compliance", "fmu.setup({}, {}); fmu.set(wire_compliance=-1.0); "
+             "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph"),
+    FmuProbe("pantograph: NaN wire height", "fmu.setup({}, {}); fmu.set(wire_height=float('nan')); "
+             "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph"),
+    FmuProbe("vehicle: NaN speed", "fmu.setup({'speed': float('nan')}, {}); fmu.do_step(0.0, 1e-3)",
+             unit="PantocatVehicle"),
+]
+
+FMU_DRIVER = """
+import sys
+from master.errors import FmiStatus, FmuError
+from master.fmu import FmuInstance
+with FmuInstance(sys.argv[1], "probe") as fmu:
+    try:
+        exec(sys.argv[2])
+        print("OK")
+    except FmuError as err:
+        if "refused its parameters" in str(err):   # the host saw a logged error; the call returned OK
+            print(f"fmi2OK, the error only logged: {err}"[:160])
+        else:
+            name = FmiStatus(err.status).name.capitalize() if err.status is not None else "error"
+            print(f"fmi2{name}: {err}"[:160])
+"""
+
+
+def run_fmu_probe(probe: FmuProbe, build: Path) -> dict[str, Any]:
+    env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    proc = subprocess.run([sys.executable, "-c", FMU_DRIVER, str(build / f"{probe.unit}.fmu"), probe.code],
+                          capture_output=True, text=True, timeout=300, env=env)
+    lines = proc.stdout.strip().splitlines()
+    observed = lines[-1] if proc.returncode == 0 and lines else f"crash (exit {proc.returncode})"
+    ok = observed.split(":")[0].split(",")[0] == probe.expected and not observed.startswith("fmi2OK, ")
+    return {"input": f"{probe.unit}: {probe.name}", "expected": probe.expected, "observed": observed, "ok": ok}
+
+
 def _setup(folder: Path) -> dict[str, str]:
     from master.run import SolverOptions, run_case
     from tests.helpers import short_line
@@ -215,16 +290,30 @@ def main() -> int:
             rows.append(run_probe(probe, names, folder))
             print(("ok  " if rows[-1]["ok"] else "FAIL") + f" {rows[-1]['input']}: {rows[-1]['observed']}",
                   file=sys.stderr, flush=True)
+        from master.fmu import build_fmus
+        build = folder / "fmus"
+        build_fmus(build)
+        fmu_rows = [run_fmu_probe(probe, build) for probe in FMU_PROBES]
+        for r in fmu_rows:
+            print(("ok  " if r["ok"] else "FAIL") + f" {r['input']}: {r['observed']}", file=sys.stderr, flush=True)
     n_ok = sum(r["ok"] for r in rows)
-    print(f"{n_ok} of {len(rows)} inputs handled as expected\n")
+    print(f"{n_ok} of {len(rows)} command-line inputs handled as expected\n")
     print("| input (`python -m master …`) | expected | observed | |")
     print("|---|---|---|---|")
     for r in rows:
         verdict = "ok" if r["ok"] else "**no**"
         print(f"| `{r['input']}` | {r['expected']} | {r['observed'].replace('|', '/')} | {verdict} |")
+    n_fmu = sum(r["ok"] for r in fmu_rows)
+    print(f"\n{n_fmu} of {len(fmu_rows)} FMU probes (through fmpy) answered with the expected status\n")
+    print("| FMU probe | expected status | observed | |")
+    print("|---|---|---|---|")
+    for r in fmu_rows:
+        verdict = "ok" if r["ok"] else "**no**"
+        print(f"| {r['input']} | {r['expected']} | {r['observed'].replace('|', '/')} | {verdict} |")
     if args.json:
-        write_json(args.json, module_name(__file__), {"rows": rows, "passed": n_ok, "total": len(rows)})
-    return 0 if n_ok == len(rows) else 1
+        write_json(args.json, module_name(__file__), {"rows": rows, "fmu_rows": fmu_rows, "passed": n_ok + n_fmu,
+                                                      "total": len(rows) + len(fmu_rows)})
+    return 0 if n_ok == len(rows) and n_fmu == len(fmu_rows) else 1
 
 
 if __name__ == "__main__":

@@ -239,12 +239,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _check_build_dir(build_dir: Path | None, option: str = "--build-dir") -> None:
-    from master.files import OutputError, check_writable_parent
-    if build_dir is None:
-        return
-    if build_dir.exists() and not build_dir.is_dir():
-        raise OutputError(option, build_dir, "exists and is not a folder")
-    check_writable_parent(option, build_dir)
+    from master.files import check_folder_out
+    if build_dir is not None:
+        check_folder_out(option, build_dir)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -278,8 +275,7 @@ def _check_cluster_options(args: argparse.Namespace) -> None:
         raise UsageError(f"--workers {args.workers}: must be >= 1")
     if args.workers is not None and args.scheduler:
         raise UsageError("--workers sets up a local cluster; it cannot be combined with --scheduler")
-    if args.build_dir is not None and args.build_dir.exists() and not args.build_dir.is_dir():
-        raise UsageError(f"--build-dir {args.build_dir}: exists and is not a folder")
+    _check_build_dir(args.build_dir)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:

@@ -73,10 +73,9 @@ _OUT_NAMES = {*(str(v) for v in SPEEDS), "validation.json", "validation.html"}
 def check_out(out: Path) -> None:
     """Raise OutputError unless ``out`` is new, empty, or a validation folder written before (whose
     results folders a new validation replaces)."""
-    from master.files import OutputError, check_results_out, check_writable_parent
+    from master.files import OutputError, check_folder_out, check_results_out
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputError("--out", out, "exists and is not a folder")
+    check_folder_out("--out", out)
     if out.is_dir():
         other = {p.name for p in out.iterdir() if not p.name.startswith(".")} - _OUT_NAMES   # hidden: ours
         if other:
@@ -84,7 +83,6 @@ def check_out(out: Path) -> None:
                                             "choose a new folder")
         for speed in SPEEDS:
             check_results_out(out / str(speed))
-    check_writable_parent("--out", out)
 
 
 def validate(*, options: SolverOptions, out: Path, progress: Progress | None = None,

@@ -49,16 +49,28 @@ def is_results_folder(path: Path) -> bool:
     return "summary.json" in names and "inputs.toml" in names and names <= _RESULTS_FILES
 
 
+def _check_nearest_writable(option: str, path: Path, start: Path) -> None:
+    nearest = start
+    while not nearest.exists():
+        nearest = nearest.parent
+    if not nearest.is_dir():
+        raise OutputError(option, path, f"cannot be made ({nearest} is a file)")
+    if not os.access(nearest, os.W_OK | os.X_OK):
+        raise OutputError(option, path, f"cannot be written ({nearest} is not writable)")
+
+
 def check_writable_parent(option: str, path: Path) -> None:
     """Raise OutputError unless the folders above ``path`` exist as folders, or can be made, and the
     nearest existing one is writable."""
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise OutputError(option, path, f"cannot be made ({parent} is a file)")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(option, path, f"cannot be written ({parent} is not writable)")
+    _check_nearest_writable(option, path, path.parent)
+
+
+def check_folder_out(option: str, folder: Path) -> None:
+    """Raise OutputError unless ``folder`` is, or can be made as, a writable folder (nothing is made)."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(option, folder, "exists and is not a folder")
+    _check_nearest_writable(option, folder, folder)
 
 
 def check_results_out(path: Path, option: str = "--out") -> None:

@@ -14,11 +14,10 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 from master.errors import ClusterError
-from master.files import output_lock
+from master.files import check_folder_out, output_lock
 from master.sweep.cases import Case
 from master.sweep.table import TABLE, Row, SweepTable, failed_row, one_line
 from master.sweep.worker import warm_up, worker_case
-from models.params import ParameterError
 
 if TYPE_CHECKING:
     from contextlib import AbstractContextManager
@@ -121,17 +120,9 @@ def _run_locked(cases: list[Case], out: Path, workers: int | None, scheduler: st
 
 
 def check_out_folder(folder: Path) -> None:
-    """Raise ParameterError unless ``folder`` is, or can be made as, a writable folder (nothing is
+    """Raise OutputError unless ``folder`` is, or can be made as, a writable folder (nothing is
     made here)."""
-    if folder.exists() and not folder.is_dir():
-        raise ParameterError("out", str(folder), "exists and is not a folder")
-    parent = folder
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ParameterError("out", str(folder), f"cannot be made ({parent} is a file)")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ParameterError("out", str(folder), f"cannot be made or written ({parent} is not writable)")
+    check_folder_out("--out", folder)
 
 
 class _client:

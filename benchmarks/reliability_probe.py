@@ -279,6 +279,14 @@ def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, An
             + (f", '{probe.needle}'" if probe.needle else ""), "observed": observed, "ok": ok}
 
 
+def _print_table(rows: list[dict[str, Any]], first: str, second: str, *, code: bool) -> None:
+    print(f"| {first} | {second} | observed | |")
+    print("|---|---|---|---|")
+    for r in rows:
+        name = f"`{r['input']}`" if code else r["input"]
+        print(f"| {name} | {r['expected']} | {r['observed'].replace('|', '/')} | {'ok' if r['ok'] else '**no**'} |")
+
+
 def main() -> int:
     ap = parser(__doc__)
     args = ap.parse_args()
@@ -298,18 +306,10 @@ def main() -> int:
             print(("ok  " if r["ok"] else "FAIL") + f" {r['input']}: {r['observed']}", file=sys.stderr, flush=True)
     n_ok = sum(r["ok"] for r in rows)
     print(f"{n_ok} of {len(rows)} command-line inputs handled as expected\n")
-    print("| input (`python -m master …`) | expected | observed | |")
-    print("|---|---|---|---|")
-    for r in rows:
-        verdict = "ok" if r["ok"] else "**no**"
-        print(f"| `{r['input']}` | {r['expected']} | {r['observed'].replace('|', '/')} | {verdict} |")
+    _print_table(rows, "input (`python -m master …`)", "expected", code=True)
     n_fmu = sum(r["ok"] for r in fmu_rows)
     print(f"\n{n_fmu} of {len(fmu_rows)} FMU probes (through fmpy) answered with the expected status\n")
-    print("| FMU probe | expected status | observed | |")
-    print("|---|---|---|---|")
-    for r in fmu_rows:
-        verdict = "ok" if r["ok"] else "**no**"
-        print(f"| {r['input']} | {r['expected']} | {r['observed'].replace('|', '/')} | {verdict} |")
+    _print_table(fmu_rows, "FMU probe", "expected status", code=False)
     if args.json:
         write_json(args.json, module_name(__file__), {"rows": rows, "fmu_rows": fmu_rows, "passed": n_ok + n_fmu,
                                                       "total": len(rows) + len(fmu_rows)})

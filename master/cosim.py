@@ -209,11 +209,17 @@ def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = "",
 
 
 class _FmuPort:
-    """State save/restore of a port around an FMU instance (``self.fmu``)."""
+    """A port around an FMU instance (``self.fmu``): the value references of its exchanged inputs
+    and outputs, and state save/restore."""
+
+    INPUTS: list[str]
+    OUTPUTS: list[str]
 
     def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
         self.fmu = instance
         self.parameters = parameters
+        self._in = instance.refs(self.INPUTS)
+        self._out = instance.refs(self.OUTPUTS)
 
     def get_state(self) -> Any:
         return self.fmu.get_state()
@@ -228,10 +234,7 @@ class _FmuPort:
 class FmuCatenary(_FmuPort):
     """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
 
-    def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
-        super().__init__(instance, parameters)
-        self._in = instance.refs(CATENARY_INPUTS)
-        self._out = instance.refs(WIRE_OUTPUTS)
+    INPUTS, OUTPUTS = CATENARY_INPUTS, WIRE_OUTPUTS
 
     def initialize(self, position: float, speed: float) -> None:
         self.fmu.setup(self.parameters, {"position": position, "speed": speed})
@@ -247,10 +250,7 @@ class FmuCatenary(_FmuPort):
 class FmuPantograph(_FmuPort):
     """The pantograph FMU behind the port protocol (one setReal and one getReal a step)."""
 
-    def __init__(self, instance: FmuInstance, parameters: dict[str, Any]):
-        super().__init__(instance, parameters)
-        self._in = instance.refs(PANTOGRAPH_INPUTS)
-        self._out = instance.refs(HEAD_OUTPUTS)
+    INPUTS, OUTPUTS = PANTOGRAPH_INPUTS, HEAD_OUTPUTS
 
     def initialize(self, inputs: PantographInputs) -> None:
         self.fmu.setup(self.parameters, inputs._asdict())

@@ -96,9 +96,8 @@ class CatenaryProbe:
 
     def record(self, stepper: Stepper[Any], time: float, position: float, *extra: float) -> None:
         forces = stepper.element_forces()
-        drop = self.droppers
         self.recorder.append((time, position, stepper.contact_force, stepper.contact_wire_height,
-                              int(np.count_nonzero(stepper.lam[drop] > 0)), forces[drop],
+                              self.slack_droppers(stepper), forces[self.droppers],
                               stepper.x[self.registration], forces[self.supports], *extra))
 
     def write(self, path: Path) -> Path:

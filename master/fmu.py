@@ -2,9 +2,10 @@
 
 ``build_fmus`` runs ``pythonfmu build`` in a subprocess (the build imports and instantiates the
 slave class, which must not happen inside the caller's interpreter), bundles the ``models`` package
-into each FMU's resources, and then declares the true output dependencies in the model description
-(every output is computed at the communication point from the state, none depends directly on an
-input). FMU instances are owned by :class:`FmuInstance`, a context manager; after an fmi2Fatal the
+into each FMU's resources, declares the true output dependencies in the model description (every
+output is computed at the communication point from the state, none depends directly on an input),
+and replaces pythonfmu's binary by the FMUs' own (:mod:`master.native`; pythonfmu's is kept, with a
+warning, where it cannot be compiled). FMU instances are owned by :class:`FmuInstance`, a context manager; after an fmi2Fatal the
 instance is never called again.
 """
 from __future__ import annotations
@@ -22,6 +23,7 @@ from xml.etree import ElementTree
 
 from master.errors import FmiStatus, FmuError
 from master.files import private_temp_dir
+from master.native import NATIVE_SOURCES, NativeBinaries, NativeBuildError, compile_binaries, native_wanted
 
 _log = logging.getLogger(__name__)
 
@@ -37,7 +39,8 @@ DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
 
 def _sources() -> list[Path]:
     files = [p for p in (ROOT / "models").rglob("*") if p.suffix in (".py", ".toml")]
-    return files + list(FMU_SOURCES.values()) + [FMU_COMMON, Path(__file__)]
+    return files + list(FMU_SOURCES.values()) + [FMU_COMMON, Path(__file__), *NATIVE_SOURCES,
+                                                 Path(__file__).with_name("native.py")]
 
 
 def fmus_up_to_date(build_dir: Path = DEFAULT_BUILD_DIR) -> bool:
@@ -68,15 +71,16 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             built = Path(tmp) / f"{name}.fmu"
             if proc.returncode != 0 or not built.exists():
                 raise FmuError(f"building {name} failed", messages=[proc.stderr.strip()[-2000:]])
-            _declare_dependencies(built)
+            _finish(built, name, Path(tmp) / "native")
             partial = out[name].with_suffix(".fmu.partial")       # same folder: the rename is atomic
             shutil.copyfile(built, partial)
             os.replace(partial, out[name])
     return out
 
 
-def _declare_dependencies(fmu: Path) -> None:
-    """Rewrite modelDescription.xml: outputs depend on no input directly (dependencies="")."""
+def _finish(fmu: Path, model_identifier: str, work: Path) -> None:
+    """Rewrite the built FMU: modelDescription.xml with outputs that depend on no input directly
+    (dependencies=""), and the FMUs' own binary in place of pythonfmu's where it compiles here."""
     with zipfile.ZipFile(fmu) as zin:
         items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
     root = ElementTree.fromstring(items["modelDescription.xml"])
@@ -85,11 +89,31 @@ def _declare_dependencies(fmu: Path) -> None:
         for unknown in outputs.findall("Unknown"):
             unknown.set("dependencies", "")
     items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
+    binaries = _native_binaries(model_identifier, root.get("guid", ""), work)
+    if binaries is not None:
+        items.update(binaries.members(model_identifier))
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
         for name, data in items.items():
             zout.writestr(name, data)
     tmp.replace(fmu)
+
+
+def _native_binaries(model_identifier: str, guid: str, work: Path) -> NativeBinaries | None:
+    if not native_wanted():
+        return None
+    try:
+        return compile_binaries(model_identifier, guid, work)
+    except NativeBuildError as err:
+        _log.warning("%s keeps pythonfmu's binary (errors are then only logged, and hosts without "
+                     "Python need LD_PRELOAD): %s", model_identifier, err)
+        return None
+
+
+def _text(message: bytes | None) -> str:
+    """A log message as the FMU passed it: the FMUs' own binary doubles each '%' (the message is
+    the logger's format string)."""
+    return message.decode("utf-8", "replace").replace("%%", "%") if message else ""
 
 
 def _status_name(status: int | None) -> str:
@@ -121,7 +145,7 @@ class FmuInstance:
         self.fatal = False
 
         def logger(env, name, status, category, message):
-            self.messages.append(f"[{status}] {message.decode('utf-8', 'replace') if message else ''}")
+            self.messages.append(f"[{status}] {_text(message)}")
 
         self._callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(logger)

@@ -317,7 +317,7 @@ def test_fmi_misuse_is_refused_with_a_logged_error(fmus, tmp_path):
         fmu._terminated = True
         with pytest.raises(FmuError):
             fmu.do_step(h, h)
-        assert "after terminate" in fmu.messages[-1]
+        assert "terminate" in fmu.messages[-1]
     with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
         fmu.setup({"start_position": 0.0, "speed": float("nan")})
         with pytest.raises(FmuError):

@@ -23,6 +23,9 @@ from models.presets import Preset
 
 UNITS = {unit.name: unit for unit in interface.UNITS}
 SOURCES = {name: unit.model_identifier for name, unit in UNITS.items()}
+#: the name of every component's parameter set: importers that apply one named set to the whole
+#: system (ecos: ``init(parameter_set="case")``) get every component's parameters from it
+PARAMETER_SET = "case"
 CONNECTIONS = interface.connections()
 
 
@@ -72,7 +75,7 @@ def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") ->
             lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
         lines.append("        </ssd:Connectors>")
         lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")
-        lines.append(f'          <ssv:ParameterSet version="1.0" name="{comp}-parameters"><ssv:Parameters>')
+        lines.append(f'          <ssv:ParameterSet version="1.0" name="{PARAMETER_SET}"><ssv:Parameters>')
         for name, value in params[comp].items():
             lines.append(f'            <ssv:Parameter name="{name}">{_value(value)}</ssv:Parameter>')
         lines.append("          </ssv:Parameters></ssv:ParameterSet>")

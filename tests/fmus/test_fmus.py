@@ -296,8 +296,8 @@ def test_serialized_state_restores_the_catenary(fmus, tmp_path):
 
 def test_fmi_misuse_is_refused_with_a_logged_error(fmus, tmp_path):
     """FMI 2.0 says what a step may be: a contact force out of range, a jump of the communication
-    point and a step after terminate are refused (fmi2Discard) with a logged message; the vehicle
-    refuses a speed that is not a number."""
+    point are refused (fmi2Discard) with a logged message, a step after terminate and a speed that
+    is not a number (fmi2Error)."""
     preset = short_line(**{"simulation.start_position": 50.0})
     path = _preset_file(tmp_path, preset)
     h = preset.simulation.time_step
@@ -319,10 +319,9 @@ def test_fmi_misuse_is_refused_with_a_logged_error(fmus, tmp_path):
             fmu.do_step(h, h)
         assert "terminate" in fmu.messages[-1]
     with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
-        fmu.setup({"start_position": 0.0, "speed": float("nan")})
-        with pytest.raises(FmuError):
-            fmu.do_step(0.0, h)
-        assert "speed" in fmu.messages[-1]
+        with pytest.raises(FmuError) as err:                      # refused when set
+            fmu.setup({"start_position": 0.0, "speed": float("nan")})
+        assert err.value.status == 3 and "speed" in fmu.messages[-1]
 
 
 def test_fmus_declare_a_default_experiment(fmus):

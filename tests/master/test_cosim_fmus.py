@@ -68,3 +68,31 @@ def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     forces = np.array(forces)
     assert forces.std() > 1.0
     assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()
+
+
+def test_ssp_runs_in_ecos_like_the_master(tmp_path):
+    """ecos (another independent importer) applies one named parameter set to the whole system:
+    every component's parameters are in the set "case", and the run gives the master's Jacobi
+    ordering with the force held."""
+    try:
+        from ecospy import EcosSimulation
+    except (ImportError, OSError) as err:                          # ecospy needs Debian's libtbb12
+        pytest.skip(f"ecospy cannot be loaded here: {err}")
+    from master.ssp import PARAMETER_SET, export_case
+    preset = short_line(**CASE)
+    written, _ = export_case(preset, "en50318-2002", tmp_path / "case.ssp", build_dir=tmp_path / "fmus")
+    h = preset.simulation.time_step
+    sim = EcosSimulation(ssp_path=str(written), step_size=h)
+    try:
+        sim.init(parameter_set=PARAMETER_SET)
+        forces = []
+        for _ in range(int(round(preset.duration / h))):
+            sim.step()
+            forces.append(sim.get_real("pantograph::contact_force"))
+        sim.terminate()
+    finally:
+        sim.free()
+    master = run_direct(preset, coupling="jacobi", extrapolate=False)
+    forces = np.array(forces)
+    assert forces.std() > 1.0
+    assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()

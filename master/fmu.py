@@ -5,8 +5,8 @@ slave class, which must not happen inside the caller's interpreter), bundles the
 into each FMU's resources, declares the true output dependencies in the model description (every
 output is computed at the communication point from the state, none depends directly on an input),
 and replaces pythonfmu's binary by the FMUs' own (:mod:`master.native`; pythonfmu's is kept, with a
-warning, where it cannot be compiled). FMU instances are owned by :class:`FmuInstance`, a context manager; after an fmi2Fatal the
-instance is never called again.
+warning, where it cannot be compiled). FMU instances are owned by :class:`FmuInstance`, a context
+manager; after an fmi2Fatal the instance is never called again.
 """
 from __future__ import annotations
 

@@ -307,6 +307,7 @@ def _script(fmus, folder, preset, preset_path, duration):
     """The chost script of one coupled run: catenary, pantograph, then the vehicle (each unit gets
     its inputs from the others' latest outputs before its step, Gauss-Seidel)."""
     from fmpy import extract, read_model_description
+
     from models.interface import connections
     cat_par, pan_par = fmu_parameters(preset, str(preset_path))
     sim = preset.simulation

@@ -182,7 +182,7 @@ FMU_PROBES = [
     FmuProbe("contact force 1e300 N", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=1e300); "
              "fmu.do_step(0.0, 5e-4)"),
     FmuProbe("contact force NaN", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=float('nan')); "
-             "fmu.do_step(0.0, 5e-4)"),
+             "fmu.do_step(0.0, 5e-4)", expected="fmi2Error"),
     FmuProbe("position jump", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(position=80.0); "
              "fmu.do_step(0.0, 5e-4)"),
     FmuProbe("position off the line", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(position=1e4); "
@@ -191,9 +191,37 @@ FMU_PROBES = [
     FmuProbe("step not a multiple of the time step", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
              "fmu.do_step(0.0, 7e-4)"),
     FmuProbe("doStep after terminate", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.slave.terminate(); "
-             "fmu._terminated = True; fmu.do_step(0.0, 5e-4)"),
+             "fmu._terminated = True; fmu.do_step(0.0, 5e-4)", expected="fmi2Error"),
+    FmuProbe("negative step size", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.do_step(0.0, -5e-4)",
+             expected="fmi2Error"),
+    FmuProbe("unknown value reference, four times", f"fmu.setup({CAT!r}, {{'position': 50.0}})\n"
+             "for _ in range(3):\n    try:\n        fmu.call('getReal', fmu.slave.getReal, [99999])\n"
+             "    except FmuError:\n        pass\nfmu.call('getReal', fmu.slave.getReal, [99999])",
+             expected="fmi2Error"),
+    FmuProbe("fixed parameter set after initialization", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
+             "fmu.set(preset='seed-350')", expected="fmi2Error"),
+    FmuProbe("setFMUstate with a garbage pointer", f"fmu.setup({CAT!r}, {{'position': 50.0}}); import ctypes; "
+             "fmu.set_state(ctypes.c_void_p(123456))", expected="fmi2Error"),
+    FmuProbe("terminate that cannot write its fields", f"fmu.setup({{**{CAT!r}, 'results_folder': '/proc/x/f'}}, "
+             "{'position': 50.0}); fmu.do_step(0.0, 5e-4); fmu._terminated = True; "
+             "fmu.call('terminate', fmu.slave.terminate)", expected="fmi2Error"),
+    FmuProbe("wrong GUID", "from fmpy.fmi2 import FMU2Slave; FMU2Slave(guid='{0-0}', unzipDirectory=fmu._dir, "
+             "modelIdentifier='PantocatCatenary', instanceName='g').instantiate()", expected="refused"),
+    FmuProbe("NULL logger, unknown preset", "from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, "
+             "fmi2CallbackLoggerTYPE, defaultCallbacks\ncb = fmi2CallbackFunctions()\n"
+             "cb.logger = fmi2CallbackLoggerTYPE()\ncb.allocateMemory = defaultCallbacks.allocateMemory\n"
+             "cb.freeMemory = defaultCallbacks.freeMemory\n"
+             "s = FMU2Slave(guid=fmu.md.guid, unzipDirectory=fmu._dir, modelIdentifier='PantocatCatenary', "
+             "instanceName='n')\ns.instantiate(callbacks=cb)\ns.setupExperiment(startTime=0.0)\n"
+             "s.enterInitializationMode()\ns.setString([fmu.vr['preset']], ['nope'])\n"
+             "fmu.call('exitInitializationMode', s.exitInitializationMode)", expected="fmi2Error"),
+    FmuProbe("extracted under a folder named 'Müller ü #%'", "import tempfile, os; from fmpy import extract\n"
+             "d = extract(sys.argv[1], unzipdir=os.path.join(tempfile.mkdtemp(), 'Müller ü #%'))\n"
+             f"with FmuInstance(sys.argv[1], 'm', unzip_dir=d) as other:\n    other.setup({CAT!r}, "
+             "{'position': 50.0})\n    other.set(contact_force=100.0)\n    other.do_step(0.0, 5e-4)",
+             expected="OK"),
     FmuProbe("garbage FMU state", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
-             "fmu.set_state(fmu.slave.deSerializeFMUstate(b'garbage' * 10)); fmu.do_step(0.0, 5e-4)",
+             "fmu.call('deSerializeFMUstate', fmu.slave.deSerializeFMUstate, b'garbage' * 10)",
              expected="fmi2Error"),
     FmuProbe("valid steps", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=100.0); "
              "fmu.do_step(0.0, 5e-4)", expected="OK"),
@@ -202,9 +230,9 @@ FMU_PROBES = [
     FmuProbe("pantograph: negative compliance", "fmu.setup({}, {}); fmu.set(wire_compliance=-1.0); "
              "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph"),
     FmuProbe("pantograph: NaN wire height", "fmu.setup({}, {}); fmu.set(wire_height=float('nan')); "
-             "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph"),
+             "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph", expected="fmi2Error"),
     FmuProbe("vehicle: NaN speed", "fmu.setup({'speed': float('nan')}, {}); fmu.do_step(0.0, 1e-3)",
-             unit="PantocatVehicle"),
+             unit="PantocatVehicle", expected="fmi2Error"),
 ]
 
 FMU_DRIVER = """
@@ -221,6 +249,8 @@ with FmuInstance(sys.argv[1], "probe") as fmu:
         else:
             name = FmiStatus(err.status).name.capitalize() if err.status is not None else "error"
             print(f"fmi2{name}: {err}"[:160])
+    except Exception as err:                       # fmpy's own refusal (e.g. instantiation failed)
+        print(f"refused: {err}"[:160])
 """
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -59,13 +60,12 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
         if not script.exists():
             raise FileNotFoundError(f"FMU source {script} is missing: build from a checkout of the repository")
     build_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(FMU_COMMON.parent),
-                                                       os.environ.get("PYTHONPATH", "")]))
     for name, script in FMU_SOURCES.items():
         with tempfile.TemporaryDirectory() as tmp:
-            staging = Path(tmp) / "models"
-            shutil.copytree(ROOT / "models", staging, ignore=shutil.ignore_patterns("__pycache__"))
-            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), str(staging), str(FMU_COMMON),
+            stage = Path(tmp) / "stage"
+            sources = _stage(stage, script)
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(stage), os.environ.get("PYTHONPATH", "")]))
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(sources[0]), *map(str, sources[1:]),
                    "-d", tmp, "--handle-state", "--serialize-state"]
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
             built = Path(tmp) / f"{name}.fmu"
@@ -76,6 +76,37 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             shutil.copyfile(built, partial)
             os.replace(partial, out[name])
     return out
+
+
+#: the name the physics package has inside the FMUs: a host's own package named ``models`` (a
+#: common name) is then no obstacle, and the FMUs never run a host's copy of ours
+BUNDLED_PACKAGE = "pantocat_models"
+_MODELS_NAME = re.compile(r"\bmodels(?=[. ])")
+
+
+def _bundled(text: str) -> str:
+    """Python source with the package ``models`` renamed to :data:`BUNDLED_PACKAGE` in its imports
+    and in module-path strings."""
+    out = []
+    for line in text.splitlines(keepends=True):
+        stripped = line.lstrip()
+        if stripped.startswith(("from models", "import models")) or '"models.' in line:
+            line = _MODELS_NAME.sub(BUNDLED_PACKAGE, line)
+        out.append(line)
+    return "".join(out)
+
+
+def _stage(stage: Path, script: Path) -> list[Path]:
+    """The FMU's sources in ``stage``, imports renamed: the wrapper script, the physics package as
+    :data:`BUNDLED_PACKAGE` and the common module."""
+    stage.mkdir()
+    package = stage / BUNDLED_PACKAGE
+    shutil.copytree(ROOT / "models", package, ignore=shutil.ignore_patterns("__pycache__"))
+    for path in package.rglob("*.py"):
+        path.write_text(_bundled(path.read_text(encoding="utf-8")), encoding="utf-8")
+    for source in (script, FMU_COMMON):
+        (stage / source.name).write_text(_bundled(source.read_text(encoding="utf-8")), encoding="utf-8")
+    return [stage / script.name, package, stage / FMU_COMMON.name]
 
 
 def _finish(fmu: Path, model_identifier: str, work: Path) -> None:

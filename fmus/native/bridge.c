@@ -457,7 +457,29 @@ static int read_variables(Instance *c) {
     return ok;
 }
 
+/* Modules whose file is gone: hosts extract each instance to a new folder and remove it when the
+ * instance is freed, so what an earlier instance imported from there is forgotten, and imported
+ * again from this instance's resources (a lazy import from a removed folder would fail). */
+static const char FORGET_REMOVED[] =
+    "import os as _os, sys as _sys\n"
+    "for _name, _module in list(_sys.modules.items()):\n"
+    "    _file = getattr(_module, '__file__', None)\n"
+    "    if isinstance(_file, str) and not _os.path.exists(_file):\n"
+    "        del _sys.modules[_name]\n";
+
+static void forget_removed_modules(Instance *c) {
+    PyObject *globals = PyDict_New();
+    PyObject *builtins = PyEval_GetBuiltins(); /* borrowed */
+    PyObject *result = NULL;
+    if (globals && builtins && PyDict_SetItemString(globals, "__builtins__", builtins) == 0)
+        result = PyRun_String(FORGET_REMOVED, Py_file_input, globals, globals);
+    if (result == NULL) log_exception(c, "forgetting modules of removed folders");
+    Py_XDECREF(result);
+    Py_XDECREF(globals);
+}
+
 static PyObject *make_slave(Instance *c) {
+    forget_removed_modules(c);
     PyObject *sys_path = PySys_GetObject("path"); /* borrowed */
     PyObject *dir = PyUnicode_DecodeFSDefault(c->resources);
     if (sys_path && dir && PySequence_Contains(sys_path, dir) == 0) PyList_Insert(sys_path, 0, dir);

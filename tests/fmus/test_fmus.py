@@ -333,3 +333,47 @@ def test_fmus_declare_a_default_experiment(fmus):
         experiment = read_model_description(str(fmus[name])).defaultExperiment
         assert float(experiment.stepSize) == default.simulation.time_step
         assert float(experiment.stopTime) == default.duration
+
+
+HOST_WITH_MODELS = '''
+import sys
+sys.path.insert(0, {fake!r})
+import models                                   # the host's own package of that common name
+assert models.HOSTS_OWN
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+for i in range(2):                              # a new extraction for each instance, removed after it
+    md = read_model_description({fmu!r})
+    folder = extract({fmu!r})
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="cat")
+    fmu.instantiate()
+    vr = {{v.name: v.valueReference for v in md.modelVariables}}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setString([vr["preset"]], ["en50318-2002"])
+    fmu.exitInitializationMode()
+    fmu.setReal([vr["contact_force"]], [100.0])
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=5e-4)
+    print("wire", fmu.getReal([vr["wire_height"]])[0])
+    fmu.terminate()
+    fmu.freeInstance()
+    import shutil
+    shutil.rmtree(folder)
+print("models is still the host's:", models.HOSTS_OWN)
+'''
+
+
+def test_fmus_run_in_a_host_with_its_own_models_package(fmus, tmp_path):
+    """The physics package is bundled as pantocat_models: a host that has imported a package named
+    ``models`` runs the catenary FMU, twice, each instance from its own extraction."""
+    fake = tmp_path / "host"
+    (fake / "models").mkdir(parents=True)
+    (fake / "models" / "__init__.py").write_text("HOSTS_OWN = True\n")
+    code = HOST_WITH_MODELS.format(fake=str(fake), fmu=str(fmus["PantocatCatenary"]))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          env={"PATH": "/usr/bin:/bin"}, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    heights = [float(line.split()[1]) for line in proc.stdout.splitlines() if line.startswith("wire")]
+    assert len(heights) == 2 and heights[0] == heights[1] and np.isfinite(heights[0])
+    assert "models is still the host's: True" in proc.stdout

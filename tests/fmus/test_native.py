@@ -414,3 +414,26 @@ def test_stock_binary_fallback_is_explicit(tmp_path, monkeypatch):
     built = build_fmus(tmp_path, force=True)
     with zipfile.ZipFile(built["PantocatPantograph"]) as z:
         assert "binaries/linux64/PantocatPantograph_python.so" not in z.namelist()
+
+
+def _fmusim():
+    path = os.environ.get("FMUSIM") or shutil.which("fmusim")
+    if not path:
+        pytest.skip("fmusim is not built here (docs/reliability.md says how; FMUSIM=path selects it)")
+    return path
+
+
+def test_the_fmus_run_in_fmusim_without_ld_preload(fmus, tmp_path):
+    """fmusim (Reference-FMUs v0.0.39), a C importer of others: the pantograph runs at the FMU's
+    default step, an unknown preset exits non-zero with the reason shown."""
+    exe = _fmusim()
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
+    out = tmp_path / "pan.csv"
+    proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.05", "--output-file", str(out),
+                           str(fmus["PantocatPantograph"])], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows.shape[0] == 51 and np.all(rows[:, 1] > 0)            # 1 ms steps, the head pressed up
+    proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.01", "--start-value", "preset", "nope",
+                           str(fmus["PantocatCatenary"])], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode != 0 and "unknown preset" in proc.stdout + proc.stderr

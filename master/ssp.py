@@ -130,17 +130,14 @@ def check_ssp_out(out: Path) -> None:
 
 def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:
     """Export ``preset`` (given on the command line as ``preset_arg``, then changed) to ``out``. The
-    SSP carries the preset itself: a shipped preset's name and the FMUs' ``overrides`` that turn it
-    into ``preset``, so that the SSP can be moved. Only a preset that no overrides can express (a
-    value unset that the shipped one sets) is written beside the SSP file (``NAME.preset.toml``)
-    and bound by its path. Returns the SSP path and the preset reference."""
+    SSP carries the preset itself, so that it can be moved: a shipped preset's name and the FMUs'
+    ``overrides`` that turn it into ``preset``, or, for a preset that no overrides can express (a
+    value unset that the shipped one sets), the preset's whole TOML text as the FMUs' ``preset``
+    parameter. Returns the SSP path and how the preset is carried."""
     from models.presets import available_presets, load_preset
     check_ssp_out(Path(out))
     base_name = preset_arg if preset_arg in available_presets() else "seed-350"
     overrides = preset.overrides_from(load_preset(base_name))
     if overrides is not None and load_preset(base_name).with_overrides(overrides) == preset:
         return export_ssp(base_name, preset, out, build_dir, overrides=overrides), base_name
-    toml = Path(out).with_suffix(".preset.toml").resolve()
-    toml.parent.mkdir(parents=True, exist_ok=True)
-    toml.write_text(preset.to_toml(), encoding="utf-8")
-    return export_ssp(str(toml), preset, out, build_dir), str(toml)
+    return export_ssp(preset.to_toml(), preset, out, build_dir), "as TOML text"

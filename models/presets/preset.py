@@ -218,8 +218,21 @@ def available_presets() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files(_PACKAGE).iterdir() if p.name.endswith(".toml"))
 
 
+#: how a preset given as its TOML text (not a name or a path) is named in errors
+INLINE = "inline TOML preset"
+
+
+def is_inline(name_or_path: str | Path) -> bool:
+    """Whether ``name_or_path`` is a preset's TOML text itself (several lines): how the FMUs'
+    ``preset`` parameter carries a preset that is neither shipped nor a file, e.g. inside an SSP."""
+    return isinstance(name_or_path, str) and "\n" in name_or_path
+
+
 def preset_text(name_or_path: str | Path) -> str:
-    """The TOML text of a shipped preset (by name) or of a preset file (by path)."""
+    """The TOML text of a shipped preset (by name), of a preset file (by path), or the text itself
+    (:func:`is_inline`)."""
+    if is_inline(name_or_path):
+        return str(name_or_path)
     text_source = str(name_or_path)
     if text_source.endswith(".toml") or "/" in text_source or Path(text_source).exists():
         path = Path(text_source)
@@ -238,8 +251,10 @@ def preset_text(name_or_path: str | Path) -> str:
 
 
 def load_preset(name_or_path: str | Path) -> Preset:
-    """Load a shipped preset by name (``en50318-2002``) or a TOML file by path."""
-    return preset_from_text(preset_text(name_or_path), str(name_or_path))
+    """Load a shipped preset by name (``en50318-2002``), a TOML file by path, or a preset's TOML
+    text (:func:`is_inline`)."""
+    source = INLINE if is_inline(name_or_path) else str(name_or_path)
+    return preset_from_text(preset_text(name_or_path), source)
 
 
 def preset_from_text(text: str, text_source: str = "preset") -> Preset:

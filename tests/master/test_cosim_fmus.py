@@ -96,3 +96,45 @@ def test_ssp_runs_in_ecos_like_the_master(tmp_path):
     forces = np.array(forces)
     assert forces.std() > 1.0
     assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()
+
+
+def test_ssp_carries_a_preset_that_no_overrides_express(tmp_path):
+    """A case that unsets a value the shipped preset sets travels inside the SSP as the preset's
+    TOML text: nothing is written beside the SSP, and the moved SSP runs in libcosim like the master."""
+    pytest.importorskip("libcosimpy")
+    import shutil
+    import zipfile
+    from xml.etree import ElementTree
+
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    from master.ssp import export_case
+    from models.presets import load_preset
+    preset = short_line(**CASE).replace(**{"catenary.droppers.axial_stiffness": None})
+    assert preset.overrides_from(load_preset("en50318-2002")) is None
+    written, how = export_case(preset, "en50318-2002", tmp_path / "made" / "case.ssp", build_dir=tmp_path / "fmus")
+    assert how == "as TOML text" and sorted(p.name for p in (tmp_path / "made").iterdir()) == ["case.ssp"]
+    ssd = ElementTree.fromstring(zipfile.ZipFile(written).read("SystemStructure.ssd"))
+    carried = [p for p in ssd.iter("{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter")
+               if p.get("name") == "preset"]
+    assert len(carried) == 2 and all(load_preset(next(iter(p)).get("value")) == preset for p in carried)
+    ssp = tmp_path / "moved" / "case.ssp"
+    ssp.parent.mkdir()
+    shutil.move(written, ssp)
+    shutil.rmtree(tmp_path / "made")
+    log_output_level(CosimLogLevel.WARNING)
+    h = preset.simulation.time_step
+    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
+    index = {name(s.name): s.index for s in execution.slave_infos()}
+    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
+    forces = []
+    for _ in range(int(round(preset.duration / h))):
+        execution.step()
+        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
+    master = run_direct(preset, coupling="jacobi", extrapolate=False)
+    assert np.abs(np.array(forces) - master[1:]).max() < 1e-6 * master.max()

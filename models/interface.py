@@ -159,8 +159,9 @@ def _overrides(example: str) -> str:
 
 CATENARY = Unit("catenary", "PantocatCatenary",
                 "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
-    _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset; the pantograph starts at "
-               "its `simulation.start_position`, from where the `position` input must follow on", "seed-350"),
+    _parameter("preset", "String", "–", "shipped preset name, path of a TOML preset, or its TOML text; "
+               "the pantograph starts at its `simulation.start_position`, from where the `position` "
+               "input must follow on", "seed-350"),
     _parameter("overrides", "String", "–", _overrides('simulation.dropper_model = "beam"'), ""),
     _parameter("static_start", "Boolean", "–",
                "start in static equilibrium pressed by the pantograph head described by the next three "
@@ -183,8 +184,8 @@ CATENARY = Unit("catenary", "PantocatCatenary",
 
 PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
                   "Lumped-mass pantograph with penalty contact of the pantocat simulator", (
-    _parameter("preset", "String", "–", "shipped preset name or path of a TOML preset (its `[pantograph]` "
-               "table and time step are used)", "seed-350"),
+    _parameter("preset", "String", "–", "shipped preset name, path of a TOML preset, or its TOML text "
+               "(its `[pantograph]` table and time step are used)", "seed-350"),
     _parameter("overrides", "String", "–", _overrides("pantograph.static_uplift = 90.0"), ""),
     _parameter("use_start_wire_height", "Boolean", "–",
                "start against `start_wire_height` (else against the `wire_height` input)", False),

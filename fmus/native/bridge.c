@@ -644,35 +644,32 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
     return status;
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
+/* A call without arguments, allowed in the modes `allowed`, that moves the instance to `next`, or to
+ * `failed` when it fails. */
+static fmi2Status transition(fmi2Component comp, const char *call, int allowed, const char *method,
+                             enum Mode next, enum Mode failed) {
     COMPONENT(c, comp);
-    if (!in_mode(c, "fmi2EnterInitializationMode", M(INSTANTIATED))) return fmi2Error;
+    if (!in_mode(c, call, allowed)) return fmi2Error;
     PyGILState_STATE gil = PyGILState_Ensure();
-    fmi2Status status = outcome(c, call_method(c, "enter_initialization_mode", NULL), fmi2Error);
+    fmi2Status status = outcome(c, call_method(c, method, NULL), fmi2Error);
     PyGILState_Release(gil);
-    c->mode = status <= fmi2Warning ? INITIALIZATION : FAILED;
+    c->mode = status <= fmi2Warning ? next : failed;
     return status;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
+    return transition(comp, "fmi2EnterInitializationMode", M(INSTANTIATED), "enter_initialization_mode",
+                      INITIALIZATION, FAILED);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
-    COMPONENT(c, comp);
-    if (!in_mode(c, "fmi2ExitInitializationMode", M(INITIALIZATION))) return fmi2Error;
-    PyGILState_STATE gil = PyGILState_Ensure();
-    fmi2Status status = outcome(c, call_method(c, "exit_initialization_mode", NULL), fmi2Error);
-    PyGILState_Release(gil);
-    c->mode = status <= fmi2Warning ? STEPPING : FAILED;
-    return status;
+    return transition(comp, "fmi2ExitInitializationMode", M(INITIALIZATION), "exit_initialization_mode",
+                      STEPPING, FAILED);
 }
 
 fmi2Status fmi2Terminate(fmi2Component comp) {
-    COMPONENT(c, comp);
-    if (!in_mode(c, "fmi2Terminate", M(INSTANTIATED) | M(INITIALIZATION) | M(STEPPING) | M(FAILED)))
-        return fmi2Error;
-    PyGILState_STATE gil = PyGILState_Ensure();
-    fmi2Status status = outcome(c, call_method(c, "terminate", NULL), fmi2Error);
-    PyGILState_Release(gil);
-    c->mode = TERMINATED;
-    return status;
+    return transition(comp, "fmi2Terminate", M(INSTANTIATED) | M(INITIALIZATION) | M(STEPPING) | M(FAILED),
+                      "terminate", TERMINATED, TERMINATED);
 }
 
 fmi2Status fmi2Reset(fmi2Component comp) {

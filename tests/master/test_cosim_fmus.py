@@ -28,6 +28,26 @@ def test_iterations_through_fmus_free_their_states(tmp_path):
     assert np.abs(res.contact_force - direct).max() < 1e-9 * direct.max()
 
 
+def _contact_force_in_libcosim(ssp, preset) -> np.ndarray:
+    """The pantograph's contact force after each step of libcosim's fixed-step run of ``ssp``."""
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    log_output_level(CosimLogLevel.WARNING)
+    h = preset.simulation.time_step
+    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer)
+    name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
+    index = {name(s.name): s.index for s in execution.slave_infos()}
+    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
+    forces = []
+    for _ in range(int(round(preset.duration / h))):
+        execution.step()
+        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
+    return np.array(forces)
+
+
 def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     """The exported SSP, moved to another folder and run by libcosim's fixed-step algorithm, gives
     the contact force of the master's Jacobi ordering with the force held (both step every unit
@@ -35,10 +55,6 @@ def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     pytest.importorskip("libcosimpy")
     import shutil
     import zipfile
-
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
 
     from master.ssp import export_case
     preset = short_line(**CASE)
@@ -51,21 +67,8 @@ def test_ssp_runs_in_libcosim_like_the_master(tmp_path):
     ssp.parent.mkdir()
     shutil.move(written, ssp)
     shutil.rmtree(tmp_path / "made")
-    log_output_level(CosimLogLevel.WARNING)
-    h = preset.simulation.time_step
-    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
-    index = {name(s.name): s.index for s in execution.slave_infos()}
-    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
-    n = int(round(preset.duration / h))
-    forces = []
-    for _ in range(n):
-        execution.step()
-        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
+    forces = _contact_force_in_libcosim(ssp, preset)
     master = run_direct(preset, coupling="jacobi", extrapolate=False)
-    forces = np.array(forces)
     assert forces.std() > 1.0
     assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()
 
@@ -106,10 +109,6 @@ def test_ssp_carries_a_preset_that_no_overrides_express(tmp_path):
     import zipfile
     from xml.etree import ElementTree
 
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-
     from master.ssp import export_case
     from models.presets import load_preset
     preset = short_line(**CASE).replace(**{"catenary.droppers.axial_stiffness": None})
@@ -124,17 +123,6 @@ def test_ssp_carries_a_preset_that_no_overrides_express(tmp_path):
     ssp.parent.mkdir()
     shutil.move(written, ssp)
     shutil.rmtree(tmp_path / "made")
-    log_output_level(CosimLogLevel.WARNING)
-    h = preset.simulation.time_step
-    execution = CosimExecution.from_ssp_file(ssp_path=str(ssp), step_size=int(round(h * 1e9)))
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
-    index = {name(s.name): s.index for s in execution.slave_infos()}
-    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
-    forces = []
-    for _ in range(int(round(preset.duration / h))):
-        execution.step()
-        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
+    forces = _contact_force_in_libcosim(ssp, preset)
     master = run_direct(preset, coupling="jacobi", extrapolate=False)
-    assert np.abs(np.array(forces) - master[1:]).max() < 1e-6 * master.max()
+    assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()

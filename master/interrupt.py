@@ -2,9 +2,8 @@
 
 A KeyboardInterrupt raised inside an FMU's Python code would fail that call (fmi2Error with the FMUs'
 own binary, fmi2Fatal with pythonfmu's); :func:`deferred_interrupt` turns SIGINT into a flag while
-the FMUs run, and
-the master loop stops at the next exchange, outside any FMU call, so that the FMUs are terminated and
-freed and every temporary folder is removed on the way out."""
+the FMUs run, and the master loop stops at the next exchange, outside any FMU call, so that the
+FMUs are terminated and freed and every temporary folder is removed on the way out."""
 from __future__ import annotations
 
 import signal

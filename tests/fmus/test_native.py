@@ -437,3 +437,18 @@ def test_the_fmus_run_in_fmusim_without_ld_preload(fmus, tmp_path):
     proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.01", "--start-value", "preset", "nope",
                            str(fmus["PantocatCatenary"])], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode != 0 and "unknown preset" in proc.stdout + proc.stderr
+
+
+def test_reset_after_a_failed_initialization_gives_a_fresh_instance(fmus, line):
+    out = _probe('''
+        slave, vr = open_fmu("{fmu}")
+        bad = initialize(slave, vr, "no-such-preset")
+        reset = status(slave.reset)
+        good = initialize(slave, vr, "{line}", AT_50, position=50.0)
+        slave.setReal([vr["contact_force"]], [120.0])
+        step = status(slave.doStep, 0.0, 1e-3)
+        slave.terminate()
+        slave.freeInstance()
+        print(json.dumps({"bad": bad, "reset": reset, "good": good, "step": step}))
+    ''', fmu=fmus["PantocatCatenary"], line=line)
+    assert out == {"bad": 3, "reset": 0, "good": 0, "step": 0}

@@ -72,6 +72,8 @@ def _convert(tp: Any, value: Any, name: str) -> Any:
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
+        if isinstance(value, (list, tuple)):      # a list where the union has a list form
+            inner = [a for a in inner if typing.get_origin(a) is tuple] or inner
         return _convert(inner[0], value, name)
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):

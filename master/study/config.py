@@ -105,9 +105,9 @@ class StudyConfig:
                 out[(model, v, None)] = Case.make(self.preset, {**common, "simulation.dropper_model": model,
                                                                 "simulation.speed_kmh": float(v)})
         from models.presets import load_preset
-        preset_k = load_preset(self.preset).catenary.droppers.spring_stiffness
+        preset_k = load_preset(self.preset).catenary.droppers.spring_stiffness    # a float, a list or None
         for k in self.k_id:
-            if preset_k is not None and math.isclose(k, preset_k, rel_tol=1e-12):   # the preset's own value
+            if isinstance(preset_k, float) and math.isclose(k, preset_k, rel_tol=1e-12):   # the preset's own value
                 out[("spring", self.reference_speed, k)] = out[("spring", self.reference_speed, None)]
                 continue
             out[("spring", self.reference_speed, k)] = Case.make(self.preset, {

@@ -8,8 +8,12 @@ element of :mod:`models.catenary.model`, which carries the dropper's static and 
 * ``rod`` (seed eq. 18): one axial bar with consistent mass, stiffness EA/L;
 * ``beam`` (seed eq. 17): one planar frame element from the contact-wire node to the messenger
   node (bending and tension stiffness, consistent mass), which brings in the wires' horizontal DOFs;
-* ``spring`` (seed eq. 19): a spring of stiffness k_id with half the dropper mass at each end
-  (``spring_end_masses``) or massless.
+* ``spring`` (seed eq. 19): a massless spring of stiffness k_id, by default each dropper's
+  structural stiffness (the paper's "original value, obtained from the parameters of the dropper
+  structure"); ``spring_end_masses`` lumps half the dropper mass at each end instead.
+
+All three share the dropper's structural stiffness (EA/L, or ``axial_stiffness``), its preload,
+its damping share and its clamp masses: what differs is only what each model is.
 
 :data:`DROPPER_MODELS` is the one source of the model names: parameters, CLI choices, sweeps and
 the study take them from here.
@@ -33,14 +37,15 @@ class DropperSite:
     """The droppers of a line as the factories see them.
 
     EA (N), EI (N·m²), mass_per_length (kg/m), axial_stiffness (N/m or None), spring_stiffness
-    (k_id, N/m or None), spring_end_masses: the dropper parameters; length (m) and static_force (N)
-    per dropper from the shape finding; nodes: the station of each dropper; dofs: the DOF map."""
+    (k_id of every dropper, N/m), spring_end_masses: the dropper parameters; length (m) and
+    static_force (N) per dropper from the shape finding; nodes: the station of each dropper; dofs:
+    the DOF map."""
 
     EA: float
     EI: float
     mass_per_length: float
     axial_stiffness: float | None
-    spring_stiffness: float | None
+    spring_stiffness: np.ndarray
     spring_end_masses: bool
     length: np.ndarray
     static_force: np.ndarray
@@ -91,8 +96,7 @@ def beam(site: DropperSite) -> DropperElements:
 
 
 def spring(site: DropperSite) -> DropperElements:
-    k = (np.full(site.length.size, site.spring_stiffness) if site.spring_stiffness is not None
-         else site.structural_stiffness())
+    k = site.spring_stiffness
     end_mass = 0.5 * site.mass_per_length * site.length if site.spring_end_masses else 0.0
     return DropperElements(axial_stiffness=k, end_mass=end_mass)
 

@@ -16,6 +16,7 @@ with F0_e the static force and r_e the stiffness ratio of the second branch (0 f
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -127,10 +128,12 @@ class CatenaryModel:
 
     def _dropper_site(self) -> DropperSite:
         d = self.params.droppers
-        return DropperSite(EA=d.EA, EI=d.EI, mass_per_length=d.mass_per_length, axial_stiffness=d.axial_stiffness,
-                           spring_stiffness=d.spring_stiffness, spring_end_masses=d.spring_end_masses,
+        site = DropperSite(EA=d.EA, EI=d.EI, mass_per_length=d.mass_per_length, axial_stiffness=d.axial_stiffness,
+                           spring_stiffness=np.empty(0), spring_end_masses=d.spring_end_masses,
                            length=self.shape.dropper_length, static_force=self.shape.dropper_force,
                            nodes=self.stations.dropper, dofs=self.dofs)
+        k_id = d.spring_stiffnesses(site.structural_stiffness(), len(self.params.line.dropper_positions))
+        return dataclasses.replace(site, spring_stiffness=k_id)
 
     def _assemble(self) -> None:
         p, st, dm = self.params, self.stations, self.dofs

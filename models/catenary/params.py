@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from models.catenary.droppers import DROPPER_MODELS
 from models.params import (
     ParameterError,
@@ -91,26 +93,30 @@ class WireParams:
 
 @dataclass(frozen=True)
 class DropperParams:
-    """Droppers.
+    """The droppers: one physical dropper behind the three models (rod, beam, spring).
 
-    EA: axial rigidity, N (rod and beam stiffness EA/L per dropper, unless axial_stiffness is set);
-    axial_stiffness: N/m, the same axial stiffness for every dropper (EN 50318 style), overrides EA;
-    spring_stiffness: k_id of the bilinear spring model, N/m (default: each dropper's axial stiffness);
-    EI: bending rigidity of the beam model, N·m²; mass_per_length: kg/m;
-    clamp_mass_contact / clamp_mass_messenger: lumped clamp masses at the wire ends, kg;
+    EA: axial rigidity, N; each dropper's structural stiffness is EA/L with L its length from the
+    shape finding (rod, beam, and the spring's k_id unless set), unless axial_stiffness is set;
+    axial_stiffness: N/m, the same structural stiffness for every dropper (EN 50318 style);
+    spring_stiffness: k_id of the spring model, N/m, an override of the structural stiffness: one
+    value for every dropper, or a list with one value per dropper of a span (repeated in every
+    span) or per dropper of the line; EI: bending rigidity of the beam model, N·m²;
+    mass_per_length: kg/m (the rod's and the beam's consistent mass);
+    clamp_mass_contact / clamp_mass_messenger: lumped clamp masses at the wire ends, kg (every model);
     tension_only: droppers go slack when their total force would become compressive;
-    spring_end_masses: the spring model puts half the dropper mass at each end (else massless).
+    spring_end_masses: the spring model lumps half the dropper mass at each end; by default it is
+    massless, as the seed paper's Eq. 19 (a stiffness only).
     """
 
     EA: float = 1.2e6
     mass_per_length: float = 0.14
     EI: float = 0.1
     axial_stiffness: float | None = None
-    spring_stiffness: float | None = None
+    spring_stiffness: float | tuple[float, ...] | None = None
     clamp_mass_contact: float = 0.195
     clamp_mass_messenger: float = 0.165
     tension_only: bool = True
-    spring_end_masses: bool = True
+    spring_end_masses: bool = False
 
     def __post_init__(self) -> None:
         check_positive("EA", self.EA)
@@ -119,13 +125,36 @@ class DropperParams:
         if self.axial_stiffness is not None:
             check_positive("axial_stiffness", self.axial_stiffness)
             check_plausible("axial_stiffness", self.axial_stiffness, 1e3, 1e10, "N/m")
-        if self.spring_stiffness is not None:
+        if isinstance(self.spring_stiffness, tuple):
+            if not self.spring_stiffness:
+                raise ParameterError("spring_stiffness", [], "must hold at least one value")
+            for i, k in enumerate(self.spring_stiffness):
+                check_positive(f"spring_stiffness[{i}]", k)
+                check_plausible(f"spring_stiffness[{i}]", k, 1e3, 1e10, "N/m")
+        elif self.spring_stiffness is not None:
             check_positive("spring_stiffness", self.spring_stiffness)
             check_plausible("spring_stiffness", self.spring_stiffness, 1e3, 1e10, "N/m")
         check_non_negative("clamp_mass_contact", self.clamp_mass_contact)
         check_non_negative("clamp_mass_messenger", self.clamp_mass_messenger)
-        if not isinstance(self.tension_only, bool):
-            raise ParameterError("tension_only", self.tension_only, "must be true or false")
+        for name in ("tension_only", "spring_end_masses"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(name, getattr(self, name), "must be true or false")
+
+    def spring_stiffnesses(self, structural: np.ndarray, per_span: int) -> np.ndarray:
+        """k_id of every dropper of the line (N/m): ``spring_stiffness`` where set, else the
+        ``structural`` stiffness of each dropper; ``per_span`` droppers in each span."""
+        k = self.spring_stiffness
+        if k is None:
+            return np.asarray(structural, dtype=float)
+        if not isinstance(k, tuple):
+            return np.full(structural.size, float(k))
+        values = np.asarray(k, dtype=float)
+        if values.size == structural.size:
+            return values
+        if values.size == per_span:
+            return np.tile(values, structural.size // per_span)
+        raise ParameterError("spring_stiffness", list(k), f"{values.size} values: give one, {per_span} (one per "
+                             f"dropper of a span) or {structural.size} (one per dropper of the line)")
 
 
 @dataclass(frozen=True)
@@ -181,6 +210,12 @@ class CatenaryParams:
 
     def __post_init__(self) -> None:
         check_range("gravity", self.gravity, 0.0, 100.0)
+        k = self.droppers.spring_stiffness
+        per_span, total = len(self.line.dropper_positions), len(self.line.dropper_positions) * self.line.n_spans
+        if isinstance(k, tuple) and len(k) not in (per_span, total):
+            raise ParameterError("droppers.spring_stiffness", list(k),
+                                 f"{len(k)} values: give one, {per_span} (one per dropper of a span) or {total} "
+                                 "(one per dropper of the line)")
 
 
 def check_dropper_model(name: str, field: str = "dropper_model") -> str:

@@ -76,6 +76,9 @@ class Preset:
     simulation: SimulationParams
     preset: PresetInfo = PresetInfo()
     assumed: dict[str, str] = field(default_factory=dict)
+    #: values computed from another source's figure, by dotted name, with how (e.g. the dropper EA
+    #: of ``seed-350`` from the paper's k_id)
+    derived: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         length = self.catenary.line.length
@@ -87,11 +90,12 @@ class Preset:
         if end > length * (1 + 1e-12):
             raise ParameterError("simulation.duration", sim.duration,
                                  f"the pantograph would leave the {length} m line (reaches {end:.1f} m)")
-        for key in self.assumed:
-            try:
-                _lookup(self, key)
-            except (AttributeError, KeyError):
-                raise ParameterError(f"assumed.{key}", self.assumed[key], "names no parameter") from None
+        for table in NOTES:
+            for key, note in getattr(self, table).items():
+                try:
+                    _lookup(self, key)
+                except (AttributeError, KeyError):
+                    raise ParameterError(f"{table}.{key}", note, "names no parameter") from None
 
     @property
     def name(self) -> str:
@@ -165,13 +169,15 @@ class Preset:
 
 
 _MISSING = object()
+#: the tables of notes on parameters, by dotted name
+NOTES = ("assumed", "derived")
 
 
 def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Dotted name -> value of a preset's mapping (its ``assumed`` notes left out)."""
+    """Dotted name -> value of a preset's mapping (its ``assumed`` and ``derived`` notes left out)."""
     out: dict[str, Any] = {}
     for key, value in data.items():
-        if not prefix and key == "assumed":
+        if not prefix and key in NOTES:
             continue
         if isinstance(value, dict):
             out.update(_flat(value, f"{prefix}{key}."))
@@ -291,7 +297,7 @@ def _dump_toml(data: dict[str, Any], prefix: str = "") -> str:
         out += (f"[{prefix}]\n" if prefix else "") + "\n".join(lines) + "\n\n"
     for key, value in tables:
         name = f"{prefix}.{key}" if prefix else key
-        if all(not isinstance(v, dict) for v in value.values()) and key == "assumed" and not prefix:
+        if all(not isinstance(v, dict) for v in value.values()) and key in NOTES and not prefix:
             out += f"[{name}]\n" + "\n".join(f"{_dump_value(k)} = {_dump_value(v)}" for k, v in value.items()) + "\n\n"
         else:
             out += _dump_toml(value, name)

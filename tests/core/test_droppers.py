@@ -3,7 +3,10 @@ refactorizing reference over whole runs."""
 import numpy as np
 import pytest
 
+from models.catenary.model import CatenaryModel
 from models.coupling.monolithic import MonolithicSolver
+from models.params import ParameterError
+from models.presets import load_preset
 from tests.helpers import short_line
 
 HARD_UPLIFT = {"pantograph.static_uplift": 260.0, "simulation.speed_kmh": 300.0,
@@ -69,3 +72,50 @@ def test_unit_diagonal_solve_matches_lapack():
         c = step.coef
         k_eff = c.m_eff * step.model.M + c.c_eff * step.model.C + c.k_eff * step.model.K
         assert np.abs(k_eff @ x - b).max() <= 1e-9 * np.abs(b).max()
+
+
+def _elements(preset, model):
+    from models.catenary.droppers import DROPPER_MODELS
+    cat = CatenaryModel(preset.catenary, dropper_model=model)
+    return cat, DROPPER_MODELS[model].build(cat._dropper_site())
+
+
+def test_one_dropper_behind_the_three_models():
+    """Rod, beam and spring share each dropper's structural stiffness EA/L (the spring's k_id by
+    default, the paper's "original value"); the spring is massless unless told to lump the mass."""
+    preset = short_line(element_length=2.0).replace(**{"catenary.droppers.axial_stiffness": None})
+    cat, rod = _elements(preset, "rod")
+    length = cat.shape.dropper_length
+    expected = preset.catenary.droppers.EA / length
+    for model in ("rod", "beam", "spring"):
+        assert np.allclose(_elements(preset, model)[1].axial_stiffness, expected, rtol=1e-14)
+    assert np.all(_elements(preset, "spring")[1].end_mass == 0.0) and rod.mass
+    lumped = preset.replace(**{"catenary.droppers.spring_end_masses": True})
+    m = preset.catenary.droppers.mass_per_length
+    assert np.allclose(_elements(lumped, "spring")[1].end_mass, 0.5 * m * length)
+
+
+def test_spring_stiffness_overrides_per_dropper():
+    preset = short_line(element_length=2.0)
+    n_span = len(preset.catenary.line.dropper_positions)
+    per_span = [1.0e6 + 1e5 * i for i in range(n_span)]
+    k = _elements(preset.replace(**{"catenary.droppers.spring_stiffness": per_span}), "spring")[1].axial_stiffness
+    assert np.array_equal(k, np.tile(per_span, preset.catenary.line.n_spans))
+    every = [2.0e6 + 1e3 * i for i in range(k.size)]
+    k = _elements(preset.replace(**{"catenary.droppers.spring_stiffness": every}), "spring")[1].axial_stiffness
+    assert np.array_equal(k, every)
+    assert np.all(_elements(preset.replace(**{"catenary.droppers.spring_stiffness": 1.5e6}), "spring")[1]
+                  .axial_stiffness == 1.5e6)
+    with pytest.raises(ParameterError, match=r"catenary.droppers.spring_stiffness = \[1000000.0, 2000000.0\]: 2 "):
+        preset.with_overrides("catenary.droppers.spring_stiffness = [1.0e6, 2.0e6]")
+
+
+def test_seed_350_dropper_matches_the_papers_k_id_at_the_validation_dropper():
+    """The dropper EA of seed-350 is derived from the paper's k_id = 2100 kN/m at span 3's middle
+    dropper (and says so in its [derived] notes)."""
+    preset = load_preset("seed-350")
+    cat = CatenaryModel(preset.catenary)
+    per_span = len(preset.catenary.line.dropper_positions)
+    middle = 2 * per_span + per_span // 2
+    assert preset.catenary.droppers.EA / cat.shape.dropper_length[middle] == pytest.approx(2.1e6, rel=1e-4)
+    assert "catenary.droppers.EA" in preset.derived

@@ -11,6 +11,12 @@ from master.study.config import MODELS, PAPER_CPU, SPAN, SPECTRUM_BIN, TAIL_SPAN
 from master.study.results import StudyResults, maxabs
 from master.study.verdicts import AGREES, DIFFERS, NOT_TESTED, Verdict
 
+POINTWISE = "pointwise vs rod (%)"
+RAW_POINTWISE = "raw pointwise vs rod (%)"
+_POINTWISE_NOTE = ("<p>Two readings of the paper's \"maximum relative difference\": the difference of the maximum "
+                   "loads over the run (max vs rod), and the largest pointwise difference |F(t) − F_rod(t)| while "
+                   "the pantograph is within one span of the dropper, over the rod's largest force there "
+                   "(pointwise vs rod); each of the 0–20 Hz force and of the raw force.</p>")
 
 def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence[Verdict],
                        figs: Mapping[str, Path], out: Path) -> Path:
@@ -54,9 +60,10 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
              "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
              img("fig5_dropper_statistics", "fig 5"),
              table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)", "raw max (N)",
-                    "raw max vs rod (%)"],
-                   [[m, d.mean, d.max, d.min, d.mean_vs_rod_pct, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
-                    for m, d in res.middle_dropper.items()]),
+                    "raw max vs rod (%)", POINTWISE, RAW_POINTWISE],
+                   [[m, d.mean, d.max, d.min, d.mean_vs_rod_pct, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct,
+                     d.pointwise_vs_rod_pct, d.raw_pointwise_vs_rod_pct]
+                    for m, d in res.middle_dropper.items()]), _POINTWISE_NOTE,
              "<h2>Contact force (Fig. 6)</h2>", img("fig6_contact_force", "fig 6"),
              table(["speed (km/h)", "model", "mean (N)", "σ (N)", "max (N)", "min (N)", "loss (%)",
                     "mean vs rod (%)", "σ vs rod (%)", "max vs rod (%)"],
@@ -71,15 +78,18 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
              table(["dropper", "length (m)", "rod EA/L (kN/m)"],
                    [[i, r.length_m, r.axial_stiffness_N_per_m / 1e3] for (_, i), r in res.span_dropper_rods.items()]),
              "<h2>Spring stiffness k_id (Fig. 8)</h2>", _kid_paragraph(res), img("fig8_spring_stiffness", "fig 8"),
-             table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)"],
-                   [[i, k / 1e3, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+             table(["dropper", "k_id (kN/m)", "max (N)", "max vs rod (%)", "raw max (N)", "raw max vs rod (%)",
+                    POINTWISE, RAW_POINTWISE],
+                   [[i, k / 1e3, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct, d.pointwise_vs_rod_pct,
+                     d.raw_pointwise_vs_rod_pct]
                     for (_, i), per_k in res.k_id.items() for k, d in per_k.items()]),
              "<h2>Speed (Figs. 9–11)</h2>", img("fig9_dropper3_speeds", "fig 9"),
              img("fig10_dropper4_speeds", "fig 10"),
              img("fig11_speed_differences", "fig 11"),
              table(["dropper", "speed (km/h)", "model", "max (N)", "max vs rod (%)", "raw max (N)",
-                    "raw max vs rod (%)"],
-                   [[i, v, m, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct]
+                    "raw max vs rod (%)", POINTWISE, RAW_POINTWISE],
+                   [[i, v, m, d.max, d.max_vs_rod_pct, d.raw_max, d.raw_max_vs_rod_pct, d.pointwise_vs_rod_pct,
+                     d.raw_pointwise_vs_rod_pct]
                     for (_, i), per_v in res.speed_droppers.items() for v, row in per_v.items()
                     for m, d in row.items()]),
              "<h2>CPU time (Table 1)</h2>",

@@ -13,6 +13,9 @@ Definitions (the paper does not state its own):
 * the relative difference of a model to the rod model at a dropper is (X_model − X_rod) / |X_rod|
   of the mean load or of the maximum load over the run; "maximum relative difference" is that of
   the maximum load;
+* the pointwise difference (the paper's "maximum relative difference" read as a time-history
+  metric) is the largest |F_model(t) − F_rod(t)| while the pantograph is within one span of the
+  dropper, divided by the rod's largest force in that window, of the 0–20 Hz and of the raw force;
 * the contact-force difference between models is the largest relative difference of the mean, σ
   and maximum of the 0–20 Hz force over the analysis section.
 """
@@ -52,6 +55,14 @@ Dropper = tuple[int, int]
 def rel(a: float, b: float) -> float:
     """Relative difference of ``a`` to ``b``, %."""
     return 100.0 * (a - b) / abs(b) if b != 0 else float("nan")
+
+
+def pointwise(force: np.ndarray, ref: np.ndarray, window: np.ndarray) -> float:
+    """The largest |force − ref| in ``window`` over ref's largest force there, %; NaN for an empty
+    window."""
+    if not window.any():
+        return float("nan")
+    return 100.0 * float(np.abs(force[window] - ref[window]).max()) / float(np.abs(ref[window]).max())
 
 
 def mean_or_nan(values: Sequence[float]) -> float:
@@ -120,8 +131,20 @@ class Run:
     def versus(self, ref: Run, index: int, span: int = SPAN) -> DropperStats:
         """The statistics of a dropper, with the relative differences to the same dropper of ``ref``."""
         a, b = self._stats(index, span), ref._stats(index, span)
+        col = self.column(span, index)
+        window = self.passage(col)
+        raw = self.folder.series["dropper_force"][:, col]
+        raw_ref = ref.folder.series["dropper_force"][:, ref.column(span, index)]
         return DropperStats(*a, mean_vs_rod_pct=rel(a[0], b[0]), max_vs_rod_pct=rel(a[1], b[1]),
-                            raw_max_vs_rod_pct=rel(a[3], b[3]))
+                            raw_max_vs_rod_pct=rel(a[3], b[3]),
+                            pointwise_vs_rod_pct=pointwise(self.dropper(index, span), ref.dropper(index, span), window),
+                            raw_pointwise_vs_rod_pct=pointwise(raw, raw_ref, window))
+
+    def passage(self, column: int) -> np.ndarray:
+        """The samples while the pantograph is within one span of dropper ``column``."""
+        s = self.folder.series
+        span_length = float(self.folder.summary["inputs"]["catenary"]["line"]["span_length"])
+        return np.abs(s["position"] - s["dropper_x"][column]) <= span_length
 
     def _stats(self, index: int, span: int) -> tuple[float, float, float, float]:
         """Mean, max and min of the 0–20 Hz force, and the raw (unfiltered) maximum."""
@@ -152,8 +175,9 @@ def load_runs(cases: Mapping[CaseKey, Case], rows: Mapping[str, Mapping[str, Any
 
 @dataclass(frozen=True)
 class DropperStats:
-    """A dropper's 0–20 Hz load over a run (mean, max, min, N), its raw maximum (N), and their
-    relative differences to the same dropper of the rod model, %."""
+    """A dropper's 0–20 Hz load over a run (mean, max, min, N), its raw maximum (N), their
+    relative differences to the same dropper of the rod model, and the pointwise differences to it
+    during the passage (0–20 Hz and raw), %."""
 
     mean: float
     max: float
@@ -162,6 +186,8 @@ class DropperStats:
     mean_vs_rod_pct: float
     max_vs_rod_pct: float
     raw_max_vs_rod_pct: float
+    pointwise_vs_rod_pct: float
+    raw_pointwise_vs_rod_pct: float
 
     def to_json(self) -> dict[str, float]:
         return asdict(self)

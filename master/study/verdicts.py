@@ -15,6 +15,11 @@ NOT_TESTED: Final = "not tested"
 VerdictName = Literal["agrees", "DIFFERS", "not tested"]
 #: how the unfiltered peaks are quoted beside the 0–20 Hz figures the verdicts are based on
 RAW = "; raw peaks (not converged): "
+#: the two readings of the paper's "maximum relative difference": the difference of the maximum
+#: loads over the run, and the largest pointwise difference during the passage (the suffix of the
+#: topic, the DropperStats fields of the 0–20 Hz and of the raw force)
+METRICS = (("", "max_vs_rod_pct", "raw_max_vs_rod_pct"),
+           (", pointwise", "pointwise_vs_rod_pct", "raw_pointwise_vs_rod_pct"))
 
 
 @dataclass(frozen=True)
@@ -84,6 +89,13 @@ def compare_with_paper(cfg: StudyConfig, res: StudyResults) -> list[Verdict]:
         f"{fmt_pct(spring.max_vs_rod_pct)}{RAW}{fmt_pct(spring.raw_max_vs_rod_pct)}",
         _near(sp, 9.2), "ours within a factor of two of 9.2 % (the rod standing in for the measurement)",
         ref_need, [sp])
+    add("validation dropper, spring, pointwise (span 3, middle; Figs. 4–5)",
+        "spring up to 9.2 % from the measurement, 350 km/h",
+        f"largest pointwise difference to rod during the passage at {v0:g} km/h: "
+        f"{fmt_pct(spring.pointwise_vs_rod_pct)}{RAW}{fmt_pct(spring.raw_pointwise_vs_rod_pct)}",
+        _near(spring.pointwise_vs_rod_pct, 9.2),
+        "ours within a factor of two of 9.2 % (the rod standing in for the measurement)", ref_need,
+        [spring.pointwise_vs_rod_pct])
 
     sd = res.speed_droppers
     d34 = ((SPAN, 3), (SPAN, 4))
@@ -93,41 +105,43 @@ def compare_with_paper(cfg: StudyConfig, res: StudyResults) -> list[Verdict]:
         f"largest difference of the maximum load at {_speeds(cfg)}: {bvr:.2f} %{RAW}{bvr_raw:.1f} %", bvr <= 2.1,
         "bound: ours ≤ 2.1 %", range_need, [bvr])
 
-    svr = {v: maxabs(sd[i][v]["spring"].max_vs_rod_pct for i in d34) for v in speeds}
-    svr_raw = {v: maxabs(sd[i][v]["spring"].raw_max_vs_rod_pct for i in d34) for v in speeds}
-    ours = (", ".join(f"{v:g} km/h: {d:.1f} %" for v, d in svr.items())
-            + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw.values()))
-    lo = svr[250.0] if whole_range else float("nan")
-    hi = svr[400.0] if whole_range else float("nan")
-    add("spring vs rod at droppers 3 and 4 (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h", ours,
-        hi > lo and _near(lo, 3.2) and _near(hi, 9.7),
-        "ours rises from 250 to 400 km/h, within a factor of two of 3.2 % and 9.7 % there", range_need, [lo, hi])
+    for reading, filtered, raw in METRICS:
+        svr = {v: maxabs(getattr(sd[i][v]["spring"], filtered) for i in d34) for v in speeds}
+        svr_raw = {v: maxabs(getattr(sd[i][v]["spring"], raw) for i in d34) for v in speeds}
+        ours = (", ".join(f"{v:g} km/h: {d:.1f} %" for v, d in svr.items())
+                + RAW + ", ".join(f"{d:.1f} %" for d in svr_raw.values()))
+        lo = svr[250.0] if whole_range else float("nan")
+        hi = svr[400.0] if whole_range else float("nan")
+        add(f"spring vs rod at droppers 3 and 4{reading} (Fig. 11)", "3.2 % at 250 km/h rising to 9.7 % at 400 km/h",
+            ours, hi > lo and _near(lo, 3.2) and _near(hi, 9.7),
+            "ours rises from 250 to 400 km/h, within a factor of two of 3.2 % and 9.7 % there", range_need, [lo, hi])
 
     kid2, kid3 = res.k_id[(SPAN, 2)], res.k_id[(SPAN, 3)]
     below = [k for k in cfg.k_id if 1.1e6 <= k < 2.1e6]
     above = [k for k in cfg.k_id if 2.1e6 < k <= 3.1e6]
     kid_need = ref_need or (None if 2.1e6 in cfg.k_id and below and above
                             else "k_id = 2100 kN/m and values on both sides within 1000 kN/m")
-    if 2.1e6 in cfg.k_id:
-        d3, raw3 = kid3[2.1e6].max_vs_rod_pct, kid3[2.1e6].raw_max_vs_rod_pct
-        near = maxabs(kid3[k].max_vs_rod_pct for k in [*below, 2.1e6, *above])
-        ours = f"{d3:+.1f} % at 2100 kN/m; largest within ±1000 kN/m {near:.1f} %{RAW}{raw3:+.1f} % at 2100 kN/m"
-    else:
-        d3 = near = float("nan")
-        ours = "k_id = 2100 kN/m not run"
-    add("spring stiffness, dropper 3 (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within ±1000 kN/m", ours,
-        _near(d3, 4.78) and near < 10.0, "ours within a factor of two of 4.78 %, and below 10 % within ±1000 kN/m",
-        kid_need, [d3, near])
-    if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
-        a, b = kid2[1.5e6].max_vs_rod_pct, kid2[3.0e6].max_vs_rod_pct
-        ours = (f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{kid2[1.5e6].raw_max_vs_rod_pct:+.1f} %, "
-                f"{kid2[3.0e6].raw_max_vs_rod_pct:+.1f} %")
-        need = ref_need
-    else:
-        a = b = float("nan")
-        ours, need = "k_id = 1500 and 3000 kN/m not both run", ref_need or "k_id = 1500 and 3000 kN/m"
-    add("spring stiffness, dropper 2 (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m", ours,
-        _near(a, 45.0) and _near(b, 7.2), "ours within a factor of two of 45 % and of 7.2 %", need, [a, b])
+    for reading, filtered, raw in METRICS:
+        if 2.1e6 in cfg.k_id:
+            d3, raw3 = getattr(kid3[2.1e6], filtered), getattr(kid3[2.1e6], raw)
+            near = maxabs(getattr(kid3[k], filtered) for k in [*below, 2.1e6, *above])
+            ours = f"{d3:+.1f} % at 2100 kN/m; largest within ±1000 kN/m {near:.1f} %{RAW}{raw3:+.1f} % at 2100 kN/m"
+        else:
+            d3 = near = float("nan")
+            ours = "k_id = 2100 kN/m not run"
+        add(f"spring stiffness, dropper 3{reading} (Fig. 8b)", "4.78 % at k_id = 2100 kN/m; below 10 % within "
+            "±1000 kN/m", ours, _near(d3, 4.78) and near < 10.0,
+            "ours within a factor of two of 4.78 %, and below 10 % within ±1000 kN/m", kid_need, [d3, near])
+        if 1.5e6 in cfg.k_id and 3.0e6 in cfg.k_id:
+            a, b = getattr(kid2[1.5e6], filtered), getattr(kid2[3.0e6], filtered)
+            ours = (f"{a:+.1f} % at 1500 kN/m, {b:+.1f} % at 3000 kN/m{RAW}{getattr(kid2[1.5e6], raw):+.1f} %, "
+                    f"{getattr(kid2[3.0e6], raw):+.1f} %")
+            need = ref_need
+        else:
+            a = b = float("nan")
+            ours, need = "k_id = 1500 and 3000 kN/m not both run", ref_need or "k_id = 1500 and 3000 kN/m"
+        add(f"spring stiffness, dropper 2{reading} (Fig. 8d)", "45 % at 1500 kN/m, 7.2 % at 3000 kN/m", ours,
+            _near(a, 45.0) and _near(b, 7.2), "ours within a factor of two of 45 % and of 7.2 %", need, [a, b])
 
     span = res.span_droppers
     ours = (f"spring vs rod, max load at {v0:g} km/h: "

@@ -130,7 +130,7 @@ def _fake_results(speeds, kids, spring_pct, spring_by_dropper=None):
 
     def pair(pct):
         return DropperStats(mean=100.0, max=150.0, min=50.0, raw_max=200.0, mean_vs_rod_pct=pct, max_vs_rod_pct=pct,
-                            raw_max_vs_rod_pct=pct)
+                            raw_max_vs_rod_pct=pct, pointwise_vs_rod_pct=pct, raw_pointwise_vs_rod_pct=pct)
     rod, beam = pair(0.0), pair(0.0)
     by_dropper = spring_by_dropper or {i: spring_pct for i in range(1, 6)}
     # the largest of the contact force's relative differences: 0.5 %
@@ -194,7 +194,7 @@ def test_verdicts_follow_the_numbers():
     assert rows["spring vs rod at droppers 3 and 4"] in ("agrees", "DIFFERS")
     # an undefined number is not a disagreement
     res = _fake_results(cfg.speeds, cfg.k_id, 9.7)
-    nan = DropperStats(*[float("nan")] * 7)
+    nan = DropperStats(*[float("nan")] * 9)
     res = replace(res, middle_dropper={**res.middle_dropper, "spring": nan})
     assert verdicts(res)["validation dropper, spring"] == "not tested"
     # the rows as study.json and the command line have them
@@ -257,3 +257,12 @@ def test_study_user_mistakes():
         res = subprocess.run([sys.executable, "-m", "master", "study", *args, "--out", "/nonexistent/study"],
                              cwd=ROOT, capture_output=True, text=True, env=env, timeout=120)
         assert res.returncode == 2 and text in res.stderr and "Traceback" not in res.stderr
+
+
+def test_pointwise_difference_is_taken_in_the_passage_window():
+    from master.study.results import pointwise
+    ref = np.array([100.0, 200.0, 150.0, 500.0])
+    force = np.array([100.0, 190.0, 170.0, 100.0])
+    window = np.array([True, True, True, False])            # the last sample is outside the passage
+    assert pointwise(force, ref, window) == pytest.approx(100.0 * 20.0 / 200.0)
+    assert np.isnan(pointwise(force, ref, np.zeros(4, dtype=bool)))

@@ -77,14 +77,41 @@ def span_statistics(time, position, force, span_length: float, n_spans: int,
     return out
 
 
-def dropper_statistics(time: np.ndarray, forces: np.ndarray, static: np.ndarray) -> list[dict[str, float]]:
-    """Per dropper (columns of ``forces``): static force, mean, max, min, range, slack time (s)."""
+#: how long after a dropper re-tensions its impact is looked for, s: several periods of its axial
+#: mode (about 300 Hz), well short of the next passage's loading
+RETENSION_WINDOW = 0.01
+
+
+def retension_peaks(force: np.ndarray, slack: np.ndarray, dt: float) -> list[float]:
+    """The largest force within :data:`RETENSION_WINDOW` after each end of a slack interval (or
+    until the next slack begins), N: the re-tensioning impact, one per slack interval that ends."""
+    ends = np.flatnonzero(slack[:-1] & ~slack[1:]) + 1
+    starts = np.flatnonzero(~slack[:-1] & slack[1:]) + 1
+    width = max(1, int(round(RETENSION_WINDOW / dt)))
+    peaks = []
+    for k in ends:
+        later = starts[starts > k]
+        stop = min(k + width, int(later[0]) if later.size else force.size)
+        peaks.append(float(force[k:stop].max()))
+    return peaks
+
+
+def dropper_statistics(time: np.ndarray, forces: np.ndarray, static: np.ndarray) -> list[dict[str, Any]]:
+    """Per dropper (columns of ``forces``, the raw force): static force, mean, max, min, range,
+    slack time (s), the number of slack intervals, and the re-tensioning impacts (the peak force
+    after each slack interval, N) with their largest."""
     dt = float(time[1] - time[0])
     slack = forces <= SLACK_FRACTION * static[None, :]
-    return [{"static_force": float(static[j]), "mean": float(forces[:, j].mean()),
-             "max": float(forces[:, j].max()), "min": float(forces[:, j].min()),
-             "range": float(forces[:, j].max() - forces[:, j].min()),
-             "slack_time": float(slack[:, j].sum() * dt)} for j in range(forces.shape[1])]
+    out = []
+    for j in range(forces.shape[1]):
+        peaks = retension_peaks(forces[:, j], slack[:, j], dt)
+        intervals = int(np.count_nonzero(slack[1:, j] & ~slack[:-1, j])) + int(slack[0, j])
+        out.append({"static_force": float(static[j]), "mean": float(forces[:, j].mean()),
+                    "max": float(forces[:, j].max()), "min": float(forces[:, j].min()),
+                    "range": float(forces[:, j].max() - forces[:, j].min()),
+                    "slack_time": float(slack[:, j].sum() * dt), "slack_intervals": intervals,
+                    "retension_peak_max": max(peaks) if peaks else None, "retension_peaks": peaks})
+    return out
 
 
 def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[float, float]

@@ -43,3 +43,17 @@ def test_both_solvers_write_the_same_results_folder(tmp_path):
     assert summaries["mono"]["inputs"]["solver"] == "monolithic"
     assert summaries["cosim"]["inputs"]["exchange_period_s"] == preset.simulation.time_step
     assert (folders["mono"] / "inputs.toml").read_text() == (folders["cosim"] / "inputs.toml").read_text()
+
+
+def test_retension_impacts_are_the_peaks_after_each_slack_interval():
+    from master.analysis import RETENSION_WINDOW, dropper_statistics
+    dt = 1e-3
+    time = dt * np.arange(200)
+    force = np.full(200, 100.0)
+    force[50:60] = 0.0                      # slack, then an impact of 400 N 3 ms after re-tensioning
+    force[63] = 400.0
+    force[120:125] = 0.0                    # slack, then a peak of 300 N beyond the window: not counted
+    force[125 + int(RETENSION_WINDOW / dt) + 5] = 300.0
+    stats = dropper_statistics(time, force[:, None], np.array([100.0]))[0]
+    assert stats["slack_intervals"] == 2 and stats["slack_time"] == pytest.approx(0.015)
+    assert stats["retension_peaks"] == [400.0, 100.0] and stats["retension_peak_max"] == 400.0

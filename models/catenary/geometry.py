@@ -1,10 +1,11 @@
-"""Stations (node positions shared by both wires) of a uniform line."""
+"""Stations (node positions shared by both wires) of a line of equal spans."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from models.catenary.mesh import gap_sizes
 from models.catenary.params import LineGeometry
 
 
@@ -36,13 +37,19 @@ class Stations:
 
 def build_stations(line: LineGeometry) -> Stations:
     """Place nodes on every support and dropper, and split each gap between them into
-    ``max(1, round(gap / element_length))`` equal elements."""
+    ``max(1, round(gap / element_length))`` equal elements, or into elements graded towards the
+    droppers when ``clamp_element_length`` is set (:func:`models.catenary.mesh.gap_sizes`)."""
     marks = np.concatenate([[0.0], np.asarray(line.dropper_positions), [line.span_length]])
     gaps = np.diff(marks)
-    n_el = np.maximum(1, np.rint(gaps / line.element_length).astype(int))
+    last = gaps.size - 1
+    sizes = [gap_sizes(float(gap), line.element_length, line.clamp_element_length, line.grading_ratio,
+                       left=i > 0, right=i < last) for i, gap in enumerate(gaps)]
+    n_el = np.array([len(s) for s in sizes])
     local = [np.array([0.0])]
-    for start, gap, n in zip(marks[:-1], gaps, n_el):
-        local.append(start + gap * np.arange(1, n + 1) / n)
+    for start, gap, elements in zip(marks[:-1], gaps, sizes):
+        ends = np.cumsum(elements)
+        ends[-1] = gap                                   # the next mark exactly
+        local.append(start + ends)
     span_x = np.concatenate(local)                       # 0 .. span_length, both ends included
     per_span = span_x.size - 1
     spans = np.arange(line.n_spans)

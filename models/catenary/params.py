@@ -27,7 +27,9 @@ class LineGeometry:
     strictly increasing and strictly inside the span; contact_wire_height: design height of the
     contact wire at the supports, m; encumbrance: messenger above contact wire at a support, m;
     presag: contact wire lowered at mid-span (parabolic profile), m; element_length: target length
-    of the wire beam elements, m (nodes always fall on supports and droppers).
+    of the wire beam elements, m (nodes always fall on supports and droppers); clamp_element_length:
+    the element length at each dropper clamp, m, growing by grading_ratio per element up to
+    element_length away from it (None: uniform elements).
     """
 
     n_spans: int
@@ -37,6 +39,8 @@ class LineGeometry:
     encumbrance: float = 1.2
     presag: float = 0.0
     element_length: float = 1.0
+    clamp_element_length: float | None = None
+    grading_ratio: float = 1.5
 
     def __post_init__(self) -> None:
         if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:
@@ -60,12 +64,29 @@ class LineGeometry:
         if self.presag >= self.encumbrance:
             raise ParameterError("presag", self.presag, f"must be below the encumbrance {self.encumbrance} m")
         check_positive("element_length", self.element_length)
+        if self.clamp_element_length is not None:
+            check_positive("clamp_element_length", self.clamp_element_length)
+            if self.clamp_element_length < 1e-3:
+                raise ParameterError("clamp_element_length", self.clamp_element_length, "must be at least 1 mm")
+        check_range("grading_ratio", self.grading_ratio, 1.05, 3.0)
         if self.n_spans * self.span_length / self.element_length > MAX_ELEMENTS:
             raise ParameterError("element_length", self.element_length,
                                  f"{self.n_spans * self.span_length / self.element_length:.3g} elements per wire: "
                                  f"more than {MAX_ELEMENTS:g}; use longer elements or a shorter line")
+        if self.clamp_element_length is not None and self.elements_per_span() * self.n_spans > MAX_ELEMENTS:
+            raise ParameterError("clamp_element_length", self.clamp_element_length,
+                                 f"{self.elements_per_span() * self.n_spans} elements per wire: more than "
+                                 f"{MAX_ELEMENTS:g}; use longer elements or a shorter line")
         if self.element_length > self.span_length:
             raise ParameterError("element_length", self.element_length, "must not exceed the span length")
+
+    def elements_per_span(self) -> int:
+        """The number of wire elements in a span."""
+        from models.catenary.mesh import gap_sizes
+        marks = [0.0, *self.dropper_positions, self.span_length]
+        last = len(marks) - 2
+        return sum(len(gap_sizes(b - a, self.element_length, self.clamp_element_length, self.grading_ratio,
+                                 left=i > 0, right=i < last)) for i, (a, b) in enumerate(zip(marks, marks[1:])))
 
     @property
     def length(self) -> float:

@@ -4,18 +4,25 @@ Contact force: low-pass filtered to 0–20 Hz (Butterworth, order 4, zero phase)
 mean, σ, Fm ± 3σ, actual max and min over an *analysis section*; contact loss as the percentage of
 samples without contact in the unfiltered force there. Default section: the line without two
 spans at each end (one span on lines of fewer than six spans), where the pinned wire ends disturb
-the result, cut to the part the pantograph travelled. Uplift at a support: the largest rise of the contact wire at the
+the result, cut to the part the pantograph travelled; on lines of six spans or more it also begins
+:data:`RUN_IN_SPANS` spans after the pantograph's start, past the start-up transient, when a
+span at least is left after them (else a warning says the section holds the transient) (the
+pantograph starts in static equilibrium at full speed: on ``seed-350`` the 0–20 Hz σ per span is
+40–48 N in spans 1–3 against 33–41 N from span 4 on). Uplift at a support: the largest rise of the contact wire at the
 registration point above its static position. Droppers: static force, mean, max, min and range of
 the dynamic force, and the time spent slack, over the whole run.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
 from models.params import ParameterError
+
+if TYPE_CHECKING:
+    from models.presets import Preset
 
 CUTOFF_HZ = 20.0
 FILTER_ORDER = 4
@@ -34,15 +41,40 @@ def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -
     return sosfiltfilt(sos, signal, axis=0)
 
 
+#: spans after the pantograph's start that the default section leaves out (lines of six spans or more)
+RUN_IN_SPANS = 3
+
+
+def _run_in(span_length: float, n_spans: int, start: float, high: float) -> bool:
+    """Whether the default section leaves out the run-in: on a line of six spans or more, when a
+    span at least is left after it."""
+    return n_spans >= 6 and high - (start + RUN_IN_SPANS * span_length) >= span_length
+
+
 def default_section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float]:
     """The default analysis section (see the module docstring), m."""
     margin = (2 if n_spans >= 6 else 1) * span_length
-    low = max(start, margin)
     high = min(end, n_spans * span_length - margin)
+    low = max(start, margin)
+    if _run_in(span_length, n_spans, start, high):
+        low = max(low, start + RUN_IN_SPANS * span_length)
     if high <= low:
         raise ParameterError("section", (start, end), f"no analysis section left between {low:.1f} m and "
                              f"{high:.1f} m (the run is too short, or the line too short, for the default)")
     return low, high
+
+
+def run_warnings(preset: Preset, section: tuple[float, float] | None = None) -> list[str]:
+    """What is legal but unusual in a run of ``preset`` (printed before it, kept in summary.json):
+    the preset's own warnings, and a default section too short to leave out the start-up run-in."""
+    out = preset.warnings()
+    line, sim = preset.catenary.line, preset.simulation
+    start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
+    high = min(end, line.length - 2 * line.span_length)
+    if section is None and line.n_spans >= 6 and not _run_in(line.span_length, line.n_spans, start, high):
+        out.append(f"the run is too short to leave out the start-up transient ({RUN_IN_SPANS} spans after the "
+                   f"start at {start:g} m): the analysis section begins where the pantograph starts")
+    return out
 
 
 def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray,

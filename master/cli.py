@@ -227,7 +227,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
     _check_build_dir(args.build_dir)
     if not args.quiet:
-        for warning in preset.warnings():
+        from master.analysis import run_warnings
+        for warning in run_warnings(preset, args.section):
             print(f"warning: {warning}", file=sys.stderr)
     _, summary = run_case(preset, options=options, out=out, section=args.section, progress=console.progress(args.quiet))
     if args.report:

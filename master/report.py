@@ -69,6 +69,18 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     axes[0].set(title="Maximum uplift at each support", xlabel="support position (m)", ylabel="uplift (mm)")
     paths["uplift"] = save_figure(fig, out / "uplift.png", dpi=110)
 
+    spans = summ["spans"]
+    fig, ax = plt.subplots(figsize=(11, 3.2))
+    if spans:
+        centre = [(d["span"] - 0.5) * res.span_length for d in spans]
+        ax.bar(centre, [d["std"] for d in spans], width=0.8 * res.span_length, color="C0")
+        ax.axvspan(lo, hi, color="C2", alpha=0.08, label="analysis section")
+        ax.axhline(cf["std"], color="C3", lw=0.8, ls="--", label=f"σ over the section {cf['std']:.1f} N")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set(xlabel="position (m)", ylabel="σ of the 0–20 Hz force (N)",
+           title="Standard deviation of the contact force in each span (the start-up transient shows first)")
+    paths["span_std"] = save_figure(fig, out / "span_std.png", dpi=110)
+
     mine = np.flatnonzero(s["dropper_span"] == span)
     fig, ax = plt.subplots(figsize=(11, 4))
     for j in mine:
@@ -103,6 +115,7 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
              "<img src='figures/contact_force.png' alt='contact force along the line'>",
              "<img src='figures/spectrum.png' alt='contact force spectrum'>",
              "<h2>Per span</h2>",
+             "<img src='figures/span_std.png' alt='standard deviation per span'>",
              table(["span", "mean (N)", "σ (N)", "max (N)", "min (N)"],
                    [[d["span"], d["mean"], d["std"], d["max"], d["min"]] for d in summ["spans"]]),
              "<h2>Uplift at the supports</h2>",
@@ -111,9 +124,13 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
              f"<h2>Droppers of span {span}</h2>",
              "<img src='figures/droppers.png' alt='dropper forces'>",
              table(["span", "dropper", "x (m)", "static (N)", "mean (N)", "max (N)", "min (N)", "range (N)",
-                    "slack (s)"],
+                    "slack (s)", "slack intervals", "largest re-tensioning impact (N)"],
                    [[d["span"], d["index"], d["x"], d["static_force"], d["mean"], d["max"], d["min"], d["range"],
-                     d["slack_time"]] for d in summ["droppers"] if d["span"] == span])]
+                     d["slack_time"], d.get("slack_intervals", float("nan")),
+                     d.get("retension_peak_max") if d.get("retension_peak_max") is not None else float("nan")]
+                    for d in summ["droppers"] if d["span"] == span]),
+             ("<p>Raw dropper forces: their impact peaks after a slack interval need the graded mesh and short "
+              "time step of docs/convergence.md (dropper impacts) to be converged.</p>")]
     path = res.path / "report.html"
     path.write_text(page(title or res.path.name, parts), encoding="utf-8")
     return path

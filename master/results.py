@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from master.analysis import analyze, lowpass
+from master.analysis import analyze, lowpass, run_warnings
 from master.files import RESULTS_MARKER, UMASK, OutputError, check_results_out
 from models.coupling.record import RunResult
 
@@ -46,7 +46,7 @@ def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
     sim = result.simulated_time
     return {"version": SUMMARY_VERSION,
             "inputs": case_inputs(result, extra_inputs),
-            "warnings": result.preset.warnings(),
+            "warnings": run_warnings(result.preset, section),
             **stats,
             "timing": {"wall_s": result.wall_time, "simulated_s": sim,
                        "real_time_factor": result.wall_time / sim if sim > 0 else float("nan")}}

@@ -67,9 +67,13 @@ def test_statistics_of_a_known_signal():
 
 
 def test_default_section_and_span_statistics():
-    assert default_section(60.0, 10, 0.0, 600.0) == (120.0, 480.0)
-    assert default_section(45.0, 20, 0.0, 777.8) == (90.0, 777.8)
-    assert default_section(60.0, 4, 10.0, 240.0) == (60.0, 180.0)
+    # two spans from each line end, and three spans of run-in after the pantograph's start
+    assert default_section(60.0, 10, 0.0, 600.0) == (180.0, 480.0)
+    assert default_section(60.0, 10, -200.0, 600.0) == (120.0, 480.0)
+    assert default_section(45.0, 20, 0.0, 777.8) == (135.0, 777.8)
+    assert default_section(45.0, 20, 100.0, 777.8) == (235.0, 777.8)
+    assert default_section(60.0, 4, 10.0, 240.0) == (60.0, 180.0)       # short lines: one span, no run-in
+    assert default_section(45.0, 20, 90.0, 200.0) == (90.0, 200.0)     # a short run: no room for the run-in
     with pytest.raises(ValueError, match="no analysis section"):
         default_section(60.0, 4, 0.0, 50.0)
     t = np.arange(4000) * DT
@@ -161,3 +165,12 @@ def test_report_writes_html_with_non_empty_figures(tmp_path):
     assert "<table>" in page and "Uplift" in page
 
 
+
+
+def test_a_run_too_short_for_the_run_in_is_warned_about():
+    from master.analysis import run_warnings
+    from models.presets import load_preset
+    short = load_preset("seed-350").replace(**{"simulation.start_position": 90.0, "simulation.duration": 0.5})
+    assert any("start-up transient" in w for w in run_warnings(short))
+    assert not any("start-up transient" in w for w in run_warnings(short, (90.0, 130.0)))    # a section given
+    assert not any("start-up transient" in w for w in run_warnings(load_preset("seed-350")))

@@ -111,6 +111,9 @@ def _add_case_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speed", type=float, help="train speed, km/h")
     parser.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
     parser.add_argument("--time-step", type=float, help="integration time step, s")
+    parser.add_argument("--dropper-loads", action="store_true",
+                        help="converged dropper impact peaks: elements graded to 0.05 m at the dropper clamps and a "
+                             "0.125 ms time step (about ten times the cost; docs/convergence.md)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
 
@@ -179,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--wohler-exponent", type=float, default=5.0,
                     help="S-N curve exponent m of the damage index (default: 5, an assumption)")
     _add_cluster_options(st)
+    st.add_argument("--preset-mesh", action="store_true",
+                    help="run on the preset's own mesh and time step (about ten times faster; raw dropper peaks "
+                         "and the impact-band fatigue are then not converged)")
     st.add_argument("--out", type=Path, default=Path("results") / "study",
                     help="study folder (default: results/study); an earlier study there is resumed")
     st.add_argument("--quiet", action="store_true", help="print nothing but errors and the final line")
@@ -189,9 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _resolve_preset(args: argparse.Namespace):
-    from models.presets import load_preset
+    from models.presets import DROPPER_LOADS, load_preset
     preset = load_preset(args.preset)
-    changes: dict[str, object] = {}
+    changes: dict[str, object] = dict(DROPPER_LOADS) if args.dropper_loads else {}
     if args.dropper:
         changes["simulation.dropper_model"] = args.dropper
     if args.speed is not None:
@@ -326,6 +332,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     load_preset(args.preset)                       # a bad preset is a user mistake: before any case runs
     cfg = study.StudyConfig.create(preset=args.preset, speeds=_numbers("speeds", args.speeds) or study.SPEEDS,
                                    k_id=_numbers("kid", args.kid) or study.K_ID,
+                                   dropper_loads=not args.preset_mesh,
                                    duration=args.duration, exponent=args.wohler_exponent)
     report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
                                    console.sweep_progress(args.quiet))

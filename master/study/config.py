@@ -26,6 +26,10 @@ MIDDLE = 3                   # the validation dropper: the middle one of span 3
 TAIL_SPANS = 2
 #: width of the force-range bins of the load spectra, N
 SPECTRUM_BIN = 10.0
+#: the band of the dropper force the fatigue cycles are counted in, Hz: the re-tensioning impacts
+#: (the dropper–clamp mode near 500 Hz) are in it, converged under the dropper-load setting
+#: (docs/convergence.md); runs sampled too coarsely for it are counted on their raw force
+FATIGUE_BANDWIDTH_HZ = 1000.0
 #: cycles of smaller range are left out of the spectra and the damage (noise), N
 MIN_RANGE = 1.0
 #: Table 1 of the paper: CPU time (s) of 8 s at each speed, MATLAB ode15s
@@ -46,13 +50,17 @@ class StudyConfig:
     k_id: tuple[float, ...] = K_ID
     duration: float | None = None           # None: the preset's
     exponent: float = fatigue.DEFAULT_EXPONENT
+    #: run every case under the dropper-load setting (models.presets.DROPPER_LOADS: converged impact
+    #: peaks), else on the preset's own mesh and time step
+    dropper_loads: bool = True
 
     @classmethod
     def create(cls, preset: str = "seed-350", speeds: Iterable[float] = SPEEDS, k_id: Iterable[float] = K_ID,
-               duration: float | None = None, exponent: float = fatigue.DEFAULT_EXPONENT) -> StudyConfig:
+               duration: float | None = None, exponent: float = fatigue.DEFAULT_EXPONENT,
+               dropper_loads: bool = True) -> StudyConfig:
         """A configuration with ``speeds`` and ``k_id`` as floats, sorted, repeats dropped."""
         return cls(preset, tuple(sorted({float(v) for v in speeds})), tuple(sorted({float(k) for k in k_id})),
-                   duration, exponent)
+                   duration, exponent, dropper_loads)
 
     def __post_init__(self) -> None:
         for name, values in (("speeds", self.speeds), ("k_id", self.k_id)):
@@ -98,7 +106,10 @@ class StudyConfig:
 
     def cases(self) -> dict[CaseKey, Case]:
         """(model, speed, k_id or None for the preset's) -> case."""
-        common: dict[str, Any] = {} if self.duration is None else {"simulation.duration": self.duration}
+        from models.presets import DROPPER_LOADS
+        common: dict[str, Any] = dict(DROPPER_LOADS) if self.dropper_loads else {}
+        if self.duration is not None:
+            common["simulation.duration"] = self.duration
         out: dict[CaseKey, Case] = {}
         for model in MODELS:
             for v in self.speeds:

@@ -137,20 +137,25 @@ def draw_figures(cfg: StudyConfig, runs: Mapping[CaseKey, Run], res: StudyResult
     ax.legend(fontsize=8)
     save(fig, "fig11_speed_differences")
 
-    # fatigue: spectra of span 3 at the reference speed, equivalent range along the line
+    # fatigue: spectra of span 3 at the reference speed, equivalent range along the line, in the
+    # fatigue band (solid) and at 0–20 Hz (dotted)
+    band = f"0–{res.fatigue_bandwidth_hz:g} Hz"
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for m in MODELS:
         run = base[(m, v0)]
-        for i, ls in ((1, ":"), (MIDDLE, "-")):
-            r, c = fatigue.cycles(run.dropper(i))
+        j = run.column(SPAN, MIDDLE)
+        for series, ls, label in ((run.band[:, j], "-", band), (run.filtered[:, j], ":", "0–20 Hz")):
+            r, c = fatigue.cycles(series)
             keep = r >= MIN_RANGE
             rr, cc = fatigue.exceedance(r[keep], c[keep])
             if rr.size:
-                axes[0].step(cc, rr, where="post", ls=ls, color=COLORS[m], label=f"{m}, dropper {i}")
-        fat = list(res.fatigue[v0][m].values())
-        axes[1].plot([d.x for d in fat], [d.equivalent_range for d in fat], ".-", color=COLORS[m], label=m, lw=0.8)
-    axes[0].set(xscale="log", title=f"Load spectra, span {SPAN} ({v0:g} km/h)", xlabel="cycles ≥ range",
-                ylabel="force range (N)")
+                axes[0].step(cc, rr, where="post", ls=ls, color=COLORS[m], label=f"{m}, {label}")
+        for per, ls, label in ((res.fatigue, "-", band), (res.fatigue_20hz, ":", "0–20 Hz")):
+            fat = list(per.get(v0, {}).get(m, {}).values())
+            axes[1].plot([d.x for d in fat], [d.equivalent_range for d in fat], ".", ls=ls, color=COLORS[m],
+                         label=f"{m}, {label}", lw=0.8)
+    axes[0].set(xscale="log", title=f"Load spectra, span {SPAN} dropper {MIDDLE} ({v0:g} km/h)",
+                xlabel="cycles ≥ range", ylabel="force range (N)")
     axes[0].legend(fontsize=7)
     axes[1].set(title=f"Damage-equivalent range per dropper (m = {cfg.exponent:g})", xlabel="dropper position (m)",
                 ylabel="ΔF_eq (N)")
@@ -167,6 +172,6 @@ def draw_figures(cfg: StudyConfig, runs: Mapping[CaseKey, Run], res: StudyResult
         ax.set(title=f"dropper {i}", xlabel="range (N)", yscale="log")
     axes[0, 0].set_ylabel("cycles")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"Load spectra, span {SPAN}, {v0:g} km/h (0–20 Hz force)")
+    fig.suptitle(f"Load spectra, span {SPAN}, {v0:g} km/h ({band} force)")
     save(fig, "fatigue_spectra")
     return paths

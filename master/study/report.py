@@ -16,7 +16,9 @@ RAW_POINTWISE = "raw pointwise vs rod (%)"
 _POINTWISE_NOTE = ("<p>Two readings of the paper's \"maximum relative difference\": the difference of the maximum "
                    "loads over the run (max vs rod), and the largest pointwise difference |F(t) − F_rod(t)| while "
                    "the pantograph is within one span of the dropper, over the rod's largest force there "
-                   "(pointwise vs rod); each of the 0–20 Hz force and of the raw force.</p>")
+                   "(pointwise vs rod); each of the 0–20 Hz force and of the raw force. A 0–20 Hz minimum below "
+                   "zero is the low-pass filter's undershoot of a tension-only force (a slack dropper carries "
+                   "nothing, never compression).</p>")
 
 def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence[Verdict],
                        figs: Mapping[str, Path], out: Path) -> Path:
@@ -103,10 +105,16 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
                      PAPER_CPU.get(("beam", v), float("nan")) / PAPER_CPU.get(("rod", v), float("nan"))]
                     for v in speeds]),
              "<h2>Dropper fatigue</h2>",
-             (f"<p>Rainflow cycles (ASTM E1049-85) of every dropper's 0–20 Hz force inside the analysis section; "
-              f"damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, "
-              "damage-equivalent range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). The droppers with the most "
-              "damaging cycles:</p>"),
+             (f"<p>Rainflow cycles (ASTM E1049-85) of every dropper's force inside the analysis section, "
+              f"band-limited to 0–{res.fatigue_bandwidth_hz:g} Hz: the re-tensioning impacts after a slack "
+              "interval, which fatigue droppers at their clamps, are in this band"
+              + (", and converged in it under the dropper-load setting the study ran with (docs/convergence.md)"
+                 if cfg.dropper_loads else "; this study ran on the preset's mesh and time step, on which the "
+                 "impact peaks are <b>not</b> converged (run it without --preset-mesh)")
+              + f". Damage index D = Σ n·ΔF<sup>m</sup> with an assumed S–N exponent m = {cfg.exponent:g}, "
+              "damage-equivalent range ΔF_eq = D<sup>1/m</sup> (one pantograph passage). Beside it, the same "
+              "counted on the 0–20 Hz force, a low-frequency load index that leaves the impacts out. The droppers "
+              "with the most damaging cycles:</p>"),
              img("fatigue", "fatigue"), _fatigue_table(res, speeds),
              _transient_paragraph(res),
              _fatigue_by_position_table(res, speeds) if _has_position_data(res) else "",
@@ -197,6 +205,9 @@ def _fatigue_table(res: StudyResults, speeds: Sequence[float]) -> str:
     for v in speeds:
         for m, fat in res.fatigue[v].items():
             top = sorted(fat.values(), key=lambda d: d.damage, reverse=True)[:3]
+            low = res.fatigue_20hz.get(v, {}).get(m, {})
             rows.append([v, m, *[f"span {d.span} d{d.index}: ΔF_eq {d.equivalent_range:.0f} N, "
-                                 f"{d.cycles:.0f} cycles" for d in top]])
+                                 f"{d.cycles:.0f} cycles (0–20 Hz: "
+                                 + (f"{low[d.dropper].equivalent_range:.0f} N)" if d.dropper in low else "n/a)")
+                                 for d in top]])
     return table(["speed (km/h)", "model", "most damaged", "second", "third"], rows)

@@ -7,9 +7,11 @@ by name. Only :meth:`StudyResults.to_json` turns the keys into the strings of ``
 
 Definitions (the paper does not state its own):
 
-* dropper loads are compared after the same 0–20 Hz low-pass as the contact force: the raw
-  impact peaks after slackening are not converged in mesh or time step (docs/convergence.md), their
-  0–20 Hz content is;
+* dropper loads are compared after the same 0–20 Hz low-pass as the contact force, and raw; the
+  raw impact peaks after slackening are converged only under the dropper-load setting (graded mesh,
+  0.125 ms; docs/convergence.md), which the study uses by default;
+* fatigue cycles are counted on the dropper force band-limited to 0–FATIGUE_BANDWIDTH_HZ (the
+  re-tensioning impacts, which fatigue droppers, are in it), and on the 0–20 Hz force beside it;
 * the relative difference of a model to the rod model at a dropper is (X_model − X_rod) / |X_rod|
   of the mean load or of the maximum load over the run; "maximum relative difference" is that of
   the maximum load;
@@ -22,7 +24,7 @@ Definitions (the paper does not state its own):
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +35,7 @@ from master import fatigue
 from master.analysis import lowpass
 from master.results import ResultsFolder
 from master.study.config import (
+    FATIGUE_BANDWIDTH_HZ,
     MIDDLE,
     MIN_RANGE,
     MODELS,
@@ -107,14 +110,23 @@ class Run:
     folder: ResultsFolder
     cpu_s: float
     filtered: np.ndarray = field(repr=False)
+    #: the dropper forces in the fatigue band (0–FATIGUE_BANDWIDTH_HZ), or raw where the sampling is
+    #: too coarse for that band
+    band: np.ndarray = field(repr=False)
+    band_hz: float
 
     @classmethod
     def load(cls, path: Path, cpu_s: float) -> Run:
         res = ResultsFolder.load(path)
         s = res.series
         dt = float(s["time"][1] - s["time"][0])
-        return cls(res, cpu_s, lowpass(s["dropper_force"], dt) if s["dropper_force"].shape[0] > 30
-                   else s["dropper_force"].astype(float))
+        raw = s["dropper_force"].astype(float)
+        long = raw.shape[0] > 30
+        if long and FATIGUE_BANDWIDTH_HZ < 0.4 / dt:
+            band, band_hz = lowpass(raw, dt, FATIGUE_BANDWIDTH_HZ), FATIGUE_BANDWIDTH_HZ
+        else:
+            band, band_hz = raw, 0.5 / dt
+        return cls(res, cpu_s, lowpass(raw, dt) if long else raw, band, band_hz)
 
     def column(self, span: int, index: int) -> int:
         """The column of dropper ``index`` of ``span`` in the dropper arrays."""
@@ -143,8 +155,7 @@ class Run:
     def passage(self, column: int) -> np.ndarray:
         """The samples while the pantograph is within one span of dropper ``column``."""
         s = self.folder.series
-        span_length = float(self.folder.summary["inputs"]["catenary"]["line"]["span_length"])
-        return np.abs(s["position"] - s["dropper_x"][column]) <= span_length
+        return np.abs(s["position"] - s["dropper_x"][column]) <= self.folder.span_length
 
     def _stats(self, index: int, span: int) -> tuple[float, float, float, float]:
         """Mean, max and min of the 0–20 Hz force, and the raw (unfiltered) maximum."""
@@ -319,13 +330,19 @@ class StudyResults:
     speed_droppers: Mapping[Dropper, Mapping[float, Mapping[Model, DropperStats]]]
     #: Table 1: model -> speed -> CPU time of the run, s
     cpu_time_s: Mapping[Model, Mapping[float, float]]
-    #: speed -> model -> dropper -> fatigue, for every dropper inside the analysis section
+    #: speed -> model -> dropper -> fatigue, for every dropper inside the analysis section, counted
+    #: in the band 0–fatigue_bandwidth_hz of the dropper force (the re-tensioning impacts in it)
     fatigue: Mapping[float, Mapping[Model, Mapping[Dropper, DropperFatigue]]]
     #: the range bins of every load spectrum, N
     fatigue_spectrum_edges_N: tuple[float, ...]
     #: speed -> fatigue by position in the span
     fatigue_by_position: Mapping[float, PositionFatigue]
     start_transient: StartTransient
+    #: the band of :attr:`fatigue`, Hz (the run's Nyquist frequency where it is below FATIGUE_BANDWIDTH_HZ)
+    fatigue_bandwidth_hz: float = FATIGUE_BANDWIDTH_HZ
+    #: the same counted on the 0–20 Hz force, for comparison: speed -> model -> dropper ->
+    fatigue_20hz: Mapping[float, Mapping[Model, Mapping[Dropper, DropperFatigue]]] = field(default_factory=dict)
+    fatigue_20hz_spectrum_edges_N: tuple[float, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         """The content of study.json (without the comparison with the paper), keys as strings."""
@@ -347,7 +364,11 @@ class StudyResults:
                         for v, per in self.fatigue.items()},
             "fatigue_spectrum_edges_N": list(self.fatigue_spectrum_edges_N),
             "fatigue_by_position": {speed_key(v): p.to_json() for v, p in self.fatigue_by_position.items()},
-            "start_transient": self.start_transient.to_json()}
+            "start_transient": self.start_transient.to_json(),
+            "fatigue_bandwidth_hz": self.fatigue_bandwidth_hz,
+            "fatigue_20hz": {speed_key(v): {m: [d.to_json() for d in fat.values()] for m, fat in per.items()}
+                             for v, per in self.fatigue_20hz.items()},
+            "fatigue_20hz_spectrum_edges_N": list(self.fatigue_20hz_spectrum_edges_N)}
 
 
 # --- analysis --------------------------------------------------------------------------------------
@@ -363,7 +384,8 @@ def analyse(cfg: StudyConfig, runs: Mapping[CaseKey, Run]) -> StudyResults:
                        duration_s=ref.folder.summary["timing"]["simulated_s"], span_length_m=ref.folder.span_length,
                        start_position_m=float(ref.folder.series["position"][0]))
     span_droppers = {(SPAN, i): {m: base[(m, v0)].versus(ref, i) for m in MODELS} for i in range(1, n_droppers + 1)}
-    fat, edges = _fatigue(cfg, base)
+    fat, edges = _fatigue(cfg, base, lambda run: run.band)
+    fat20, edges20 = _fatigue(cfg, base, lambda run: run.filtered)
     by_position = _fatigue_by_position(cfg, base, fat, n_droppers)
     return StudyResults(
         setup=setup,
@@ -376,7 +398,9 @@ def analyse(cfg: StudyConfig, runs: Mapping[CaseKey, Run]) -> StudyResults:
                                     for v in cfg.speeds} for i in (3, 4)},
         cpu_time_s={m: {v: base[(m, v)].cpu_s for v in cfg.speeds} for m in MODELS},
         fatigue=fat, fatigue_spectrum_edges_N=edges, fatigue_by_position=by_position,
-        start_transient=_start_transient(base[("rod", v0)], fat[v0]["rod"], by_position[v0]))
+        start_transient=_start_transient(base[("rod", v0)], fat[v0]["rod"], by_position[v0]),
+        fatigue_bandwidth_hz=min(run.band_hz for run in base.values()),
+        fatigue_20hz=fat20, fatigue_20hz_spectrum_edges_N=edges20)
 
 
 def _contact_force(base: Mapping[tuple[Model, float], Run], v: float) -> dict[Model, ContactStats]:
@@ -410,10 +434,11 @@ def _dropper_rods(rod: Run, droppers: Sequence[Dropper]) -> dict[Dropper, Droppe
     return out
 
 
-def _fatigue(cfg: StudyConfig, base: Mapping[tuple[Model, float], Run]
+def _fatigue(cfg: StudyConfig, base: Mapping[tuple[Model, float], Run], signal: Callable[[Run], np.ndarray]
              ) -> tuple[dict[float, dict[Model, dict[Dropper, DropperFatigue]]], tuple[float, ...]]:
-    """Every dropper inside the analysis section, every model, every speed; and the range bins of
-    the spectra, one set for all (the spectra compare directly)."""
+    """Every dropper inside the analysis section, every model, every speed, counted on ``signal``
+    (the dropper forces of a run); and the range bins of the spectra, one set for all (the spectra
+    compare directly)."""
     counted = {}
     for v in cfg.speeds:
         for m in MODELS:
@@ -421,7 +446,8 @@ def _fatigue(cfg: StudyConfig, base: Mapping[tuple[Model, float], Run]
             s = run.folder.series
             lo, hi = run.folder.summary["analysis_section_m"]
             inside = np.flatnonzero((s["dropper_x"] >= lo) & (s["dropper_x"] <= hi))
-            counted[(m, v)] = [(j, fatigue.cycles(run.filtered[:, j])) for j in inside]
+            forces = signal(run)
+            counted[(m, v)] = [(j, fatigue.cycles(forces[:, j])) for j in inside]
     top = max([float(r.max()) for per in counted.values() for _, (r, _c) in per if r.size] + [SPECTRUM_BIN])
     edges = np.arange(0.0, SPECTRUM_BIN * (math.floor(top / SPECTRUM_BIN) + 2), SPECTRUM_BIN)
     out: dict[float, dict[Model, dict[Dropper, DropperFatigue]]] = {}

@@ -13,8 +13,9 @@ AGREES: Final = "agrees"
 DIFFERS: Final = "DIFFERS"
 NOT_TESTED: Final = "not tested"
 VerdictName = Literal["agrees", "DIFFERS", "not tested"]
-#: how the unfiltered peaks are quoted beside the 0–20 Hz figures the verdicts are based on
-RAW = "; raw peaks (not converged): "
+#: how the unfiltered peaks are quoted beside the 0–20 Hz figures the verdicts are based on (converged
+#: under the dropper-load setting the study runs with by default)
+RAW = "; raw: "
 #: the two readings of the paper's "maximum relative difference": the difference of the maximum
 #: loads over the run, and the largest pointwise difference during the passage (the suffix of the
 #: topic, the DropperStats fields of the 0–20 Hz and of the raw force)

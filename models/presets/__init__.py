@@ -5,6 +5,7 @@ A preset file has the tables ``[preset]`` (name, description), ``[catenary.*]``,
 reason. Unknown keys anywhere are an error.
 """
 from models.presets.preset import (
+    DROPPER_LOADS,
     Preset,
     PresetInfo,
     SimulationParams,
@@ -16,5 +17,6 @@ from models.presets.preset import (
     preset_text,
 )
 
-__all__ = ["Preset", "PresetInfo", "SimulationParams", "available_presets", "check_parameter_name", "load_preset",
+__all__ = ["DROPPER_LOADS", "Preset", "PresetInfo", "SimulationParams", "available_presets", "check_parameter_name",
+           "load_preset",
            "parse_overrides", "preset_from_text", "preset_text"]

@@ -168,6 +168,10 @@ class Preset:
         return _dump_toml(self.to_dict())
 
 
+#: the settings under which the raw dropper-force peaks (re-tensioning impacts) are converged to
+#: about 2 % (docs/convergence.md, "Dropper impacts"): elements graded to 0.05 m at the clamps
+DROPPER_LOADS: dict[str, float] = {"catenary.line.clamp_element_length": 0.05, "simulation.time_step": 1.25e-4}
+
 _MISSING = object()
 #: the tables of notes on parameters, by dotted name
 NOTES = ("assumed", "derived")

@@ -55,7 +55,7 @@ def test_study_writes_report_and_comparison(short_study):
         assert (out / "figures" / f"{name}.png").stat().st_size > 5000
         assert f"figures/{name}.png" in html
     rows = data["comparison"]
-    assert len(rows) == 9
+    assert len(rows) == 13                # 9 findings, 4 of them also with the pointwise metric
     verdicts = {r["topic"]: r["verdict"] for r in rows}
     # 300 and 350 km/h only: the speed trend of Fig. 11 needs 250 and 400 km/h
     assert verdicts["spring vs rod at droppers 3 and 4 (Fig. 11)"] == "not tested"
@@ -66,9 +66,9 @@ def test_study_writes_report_and_comparison(short_study):
     assert summary_line == (f"<p class='fail'>{len(differing)} of {len(rows)} findings differ from the paper's: "
                             + "; ".join(escape(t) for t in differing) + "." if differing
                             else "<p class='pass'>No finding differs from the paper's.")
-    # speeds sorted; 8 runs: 2 speeds x 3 models + 2 stiffnesses (2100 kN/m is the preset's own)
+    # speeds sorted; 9 runs: 2 speeds x 3 models + 3 stiffnesses (the preset's k_id is each dropper's EA/L)
     assert data["config"]["speeds_kmh"] == [300.0, 350.0]
-    assert len(list((out / "runs" / "cases").iterdir())) == 8
+    assert len(list((out / "runs" / "cases").iterdir())) == 9
     cpu = data["cpu_time_s"]
     assert all(cpu[m][v] > 0 for m in cpu for v in cpu[m])
     # a load spectrum for every dropper in the section: its cycles add up to the counted ones
@@ -86,10 +86,10 @@ def test_study_numbers_follow_from_the_runs(short_study):
     data = json.loads((out / "study.json").read_text())
     folders = [ResultsFolder.load(p) for p in sorted((out / "runs" / "cases").iterdir())]
 
-    def find(model, speed, k=2.1e6):
+    def find(model, speed, k=None):
         for f in folders:
             sim = f.inputs["simulation"]
-            if (sim["dropper_model"], sim["speed_kmh"], f.inputs["catenary"]["droppers"]["spring_stiffness"]) == \
+            if (sim["dropper_model"], sim["speed_kmh"], f.inputs["catenary"]["droppers"].get("spring_stiffness")) == \
                     (model, speed, k):
                 return f
         raise AssertionError((model, speed, k))
@@ -107,10 +107,19 @@ def test_study_numbers_follow_from_the_runs(short_study):
     expect = 100 * (spring.max() - rod.max()) / rod.max()
     assert np.isclose(data["k_id"]["3"]["3e+06"]["max_vs_rod_pct"], expect, rtol=1e-9)
     assert data["middle_dropper"]["rod"]["max_vs_rod_pct"] == 0.0
-    fat = {(d["span"], d["index"]): d for d in data["fatigue"]["350.0"]["rod"]}
-    r, c = fatigue.cycles(rod)
-    keep = r >= 1.0
-    assert np.isclose(fat[(3, 3)]["damage"], np.sum(c[keep] * r[keep] ** 5.0), rtol=1e-9)
+    # fatigue in the band 0-1000 Hz of the dropper-load run, and on the 0-20 Hz force beside it
+    from master.study.config import FATIGUE_BANDWIDTH_HZ
+    dt = float(s["time"][1] - s["time"][0])
+    assert data["fatigue_bandwidth_hz"] == FATIGUE_BANDWIDTH_HZ and dt == 1.25e-4
+    first = data["fatigue"]["350.0"]["rod"][0]            # a dropper in the analysis section
+    j = np.flatnonzero((s["dropper_span"] == first["span"]) & (s["dropper_index"] == first["index"]))[0]
+    force = s["dropper_force"][:, j]
+    for key, series in (("fatigue", lowpass(force, dt, FATIGUE_BANDWIDTH_HZ)), ("fatigue_20hz", lowpass(force, dt))):
+        fat = {(d["span"], d["index"]): d for d in data[key]["350.0"]["rod"]}
+        r, c = fatigue.cycles(series)
+        keep = r >= 1.0
+        assert np.isclose(fat[(first["span"], first["index"])]["damage"], np.sum(c[keep] * r[keep] ** 5.0),
+                          rtol=1e-9)
 
 
 def _fake_results(speeds, kids, spring_pct, spring_by_dropper=None):
@@ -211,7 +220,8 @@ def test_results_to_json_keys():
     data = json.loads(json.dumps(res.to_json()))
     assert list(data) == ["config", "middle_dropper", "contact_force", "span_droppers", "span_dropper_rods", "k_id",
                           "speed_droppers", "cpu_time_s", "fatigue", "fatigue_spectrum_edges_N",
-                          "fatigue_by_position", "start_transient"]
+                          "fatigue_by_position", "start_transient", "fatigue_bandwidth_hz", "fatigue_20hz",
+                          "fatigue_20hz_spectrum_edges_N"]
     assert data["config"]["speeds_kmh"] == [250.0, 350.0] and data["config"]["k_id_N_per_m"] == [1.5e6, 2.1e6, 3.0e6]
     assert list(data["contact_force"]) == ["250.0", "350.0"]
     assert list(data["contact_force"]["250.0"]["spring"]) == ["mean", "std", "max", "min", "loss_pct", "vs_rod_pct",

@@ -25,6 +25,16 @@ def _window(run: Run, spans: tuple[int, int] = (SPAN - 1, SPAN + 2)) -> np.ndarr
     return sel if sel.sum() > 10 else np.ones_like(x, dtype=bool)
 
 
+def fatigue_span(res: StudyResults) -> int:
+    """The span whose load spectra the report draws: the first one whose droppers are all counted
+    (inside the analysis section) at the reference speed."""
+    counted = res.fatigue[res.setup.reference_speed_kmh]["rod"]
+    n = max((d.index for d in counted.values()), default=0)
+    whole = sorted({d.span for d in counted.values()
+                    if all((d.span, i) in counted for i in range(1, n + 1))})
+    return whole[0] if whole else SPAN
+
+
 def draw_figures(cfg: StudyConfig, runs: Mapping[CaseKey, Run], res: StudyResults, out: Path) -> dict[str, Path]:
     """Draw the study's figures into ``out``; returns name -> PNG path."""
     plt = pyplot()
@@ -163,15 +173,17 @@ def draw_figures(cfg: StudyConfig, runs: Mapping[CaseKey, Run], res: StudyResult
     save(fig, "fatigue")
 
     edges = np.asarray(res.fatigue_spectrum_edges_N)
+    spectra_span = fatigue_span(res)
     fig, axes = plt.subplots(1, n_d, figsize=(2.3 * n_d + 1, 3.4), sharey=True, squeeze=False)
     for ax, i in zip(axes[0], range(1, n_d + 1)):
         for m in MODELS:
-            rec = res.fatigue[v0][m].get((SPAN, i))
+            rec = res.fatigue[v0][m].get((spectra_span, i))
             if rec is not None:
                 ax.stairs(list(rec.spectrum), edges, color=COLORS[m], label=m)
         ax.set(title=f"dropper {i}", xlabel="range (N)", yscale="log")
     axes[0, 0].set_ylabel("cycles")
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle(f"Load spectra, span {SPAN}, {v0:g} km/h ({band} force)")
+    fig.suptitle(f"Load spectra, span {spectra_span} (the first whole span of the analysis section), {v0:g} km/h "
+                 f"({band} force)")
     save(fig, "fatigue_spectra")
     return paths

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from master.html import page, table
 from master.study.config import MODELS, PAPER_CPU, SPAN, SPECTRUM_BIN, TAIL_SPANS, StudyConfig
+from master.study.figures import fatigue_span
 from master.study.results import StudyResults, maxabs
 from master.study.verdicts import AGREES, DIFFERS, NOT_TESTED, Verdict
 
@@ -43,10 +44,13 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
     parts = ["<h1>Dropper models: the seed paper's study, reproduced</h1>",
              (f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {setup.duration_s:g} s simulated per case, speeds "
               f"{', '.join(f'{v:g}' for v in speeds)} km/h, spring stiffness k_id "
-              f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h. Dropper loads are compared "
-              "after a 0–20 Hz low-pass; relative differences are to the rod model, of the mean or of the maximum "
-              "load over the run. The paper compares with measurements we do not have; where it does, we compare "
-              "with our rod model.</p>"),
+              f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h, "
+              + ("under the dropper-load setting (elements graded to 0.05 m at the dropper clamps, 0.125 ms time "
+                 "step: raw impact peaks converged to about 2 %, docs/convergence.md). " if cfg.dropper_loads else
+                 "on the preset's own mesh and time step (raw impact peaks not converged). ")
+              + "Dropper loads are compared after a 0–20 Hz low-pass and raw; relative differences are to the rod "
+              "model, of the mean or of the maximum load over the run, and pointwise during the passage. The paper "
+              "compares with measurements we do not have; where it does, we compare with our rod model.</p>"),
              "<h2>Our findings beside the paper's</h2>",
              (f"<p class='fail'>{len(differs)} of {len(comparison)} findings differ from the paper's: "
               + "; ".join(html.escape(r.topic) for r in differs) + ".</p>") if differs
@@ -58,7 +62,7 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
               f"line; the pantograph starts at {setup.start_position_m:g} m (the fatigue section measures "
               "what the start of the run adds).</p>"),
              ("<table><tr><th>finding</th><th>paper</th><th>ours</th><th>verdict</th><th>criterion</th></tr>"
-              f"{cmp_rows}</table>"), _why_paragraph(res),
+              f"{cmp_rows}</table>"), _why_paragraph(cfg, res),
              "<h2>Validation dropper (Figs. 4–5)</h2>", img("fig4_middle_dropper", "fig 4"),
              img("fig5_dropper_statistics", "fig 5"),
              table(["model", "mean (N)", "max (N)", "min (N)", "mean vs rod (%)", "max vs rod (%)", "raw max (N)",
@@ -118,8 +122,8 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
              img("fatigue", "fatigue"), _fatigue_table(res, speeds),
              _transient_paragraph(res),
              _fatigue_by_position_table(res, speeds) if _has_position_data(res) else "",
-             (f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span {SPAN} at "
-              f"{v0:g} km/h; "
+             (f"<p>Load spectra (cycles per {SPECTRUM_BIN:g} N range bin) of the droppers of span "
+              f"{fatigue_span(res)} (the first whole span of the analysis section) at {v0:g} km/h; "
               "the spectrum of every dropper in the analysis section, each model and speed, is in study.json "
               "(<code>fatigue</code>, bins <code>fatigue_spectrum_edges_N</code>):</p>"),
              img("fatigue_spectra", "load spectra")]
@@ -145,7 +149,7 @@ def _transient_paragraph(res: StudyResults) -> str:
             f"(right-hand figure). By position in the span, averaged over {pos.from_m:.0f}–{pos.to_m:.0f} m:</p>")
 
 
-def _why_paragraph(res: StudyResults) -> str:
+def _why_paragraph(cfg: StudyConfig, res: StudyResults) -> str:
     """What separates the models in our results, worded from this study's numbers."""
     filt, raw = [], []
     rows = [row for per_v in res.speed_droppers.values() for row in per_v.values()]
@@ -162,11 +166,21 @@ def _why_paragraph(res: StudyResults) -> str:
             + ("" if not same else ": below 20 Hz every model acts as the same tension-only link")
             + f". The dropper's axial mode against its contact-wire clamp is near {freq:.0f} Hz for the rods of "
             f"span {SPAN}"
-            + (" (an upper estimate), far above 20 Hz" if freq > 100.0 else " (an upper estimate)") + ". "
-            f"In the raw impact peaks after a dropper slackens the models differ by up to {r_max:.0f} %; in our model "
-            "those peaks change with the mesh and the time step (docs/convergence.md), so no verdict rests on them. ")
-    if same and r_max > 3 * max(f_max, 1.0):
-        text += "The paper's larger differences may be of that raw kind. "
+            + (" (an upper estimate), far above 20 Hz" if freq > 100.0 else " (an upper estimate)") + ". ")
+    if cfg.dropper_loads:
+        text += (f"The raw maxima, whose impact peaks are converged under the dropper-load setting of this study, "
+                 f"differ by up to {r_max:.0f} %; the raw pointwise differences are far larger because an impact "
+                 "that comes a millisecond earlier in one model counts in full, so they measure timing as much as "
+                 "size. ")
+    else:
+        text += (f"In the raw impact peaks after a dropper slackens the models differ by up to {r_max:.0f} %; on the "
+                 "preset's mesh and time step those peaks are not converged (docs/convergence.md), so no verdict "
+                 "rests on them. ")
+    spring = [max(abs(res.speed_droppers[(SPAN, i)][v]["spring"].pointwise_vs_rod_pct) for i in (3, 4))
+              for v in cfg.speeds if all(v in res.speed_droppers[(SPAN, i)] for i in (3, 4))]
+    if len(spring) >= 2:
+        text += (f"Read pointwise, the massless spring's 0–20 Hz difference to the rod at droppers 3 and 4 goes from "
+                 f"{spring[0]:.1f} % at {cfg.speeds[0]:g} km/h to {spring[-1]:.1f} % at {cfg.speeds[-1]:g} km/h. ")
     return text + ("The paper's own line parameters, spring damping and output filtering are not given, which also "
                    "limits a one-to-one comparison.</p>")
 

@@ -137,14 +137,17 @@ def draw_figures(cfg: StudyConfig, runs: Mapping[CaseKey, Run], res: StudyResult
         save(fig, f"fig{fig_no}_dropper{i}_speeds")
 
     # Figure 11
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, ls in ((3, "-"), (4, "--")):
-        for m in ("spring", "beam"):
-            ax.plot(speeds, [res.speed_droppers[(SPAN, i)][v][m].max_vs_rod_pct for v in speeds], ls, marker="o",
-                    color=COLORS[m], label=f"{m} vs rod, dropper {i}")
-    ax.axhline(0, color="0.6", lw=0.8)
-    ax.set(title="Fig. 11: maximum load, relative difference to rod", xlabel="speed (km/h)", ylabel="%")
-    ax.legend(fontsize=8)
+    fig, axes11 = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, field, title in ((axes11[0], "max_vs_rod_pct", "difference of the maximum loads"),
+                             (axes11[1], "pointwise_vs_rod_pct", "pointwise difference during the passage")):
+        for i, ls in ((3, "-"), (4, "--")):
+            for m in ("spring", "beam"):
+                ax.plot(speeds, [getattr(res.speed_droppers[(SPAN, i)][v][m], field) for v in speeds], ls,
+                        marker="o" if m == "spring" else "s", color=COLORS[m], label=f"{m} vs rod, dropper {i}")
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.set(title=title, xlabel="speed (km/h)", ylabel="% of the rod's maximum (0–20 Hz)")
+        ax.legend(fontsize=8)
+    fig.suptitle("Fig. 11: dropper load, relative difference to rod (two readings of the paper's metric)")
     save(fig, "fig11_speed_differences")
 
     # fatigue: spectra of span 3 at the reference speed, equivalent range along the line, in the

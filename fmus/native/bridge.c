@@ -457,14 +457,15 @@ static int read_variables(Instance *c) {
     return ok;
 }
 
-/* Modules whose file is gone: hosts extract each instance to a new folder and remove it when the
+/* Modules whose folder is gone: hosts extract each instance to a new folder and remove it when the
  * instance is freed, so what an earlier instance imported from there is forgotten, and imported
- * again from this instance's resources (a lazy import from a removed folder would fail). */
+ * again from this instance's resources (a lazy import from a removed folder would fail). A module
+ * imported from a zip archive keeps its entry (its folder is the archive, which exists). */
 static const char FORGET_REMOVED[] =
     "import os as _os, sys as _sys\n"
     "for _name, _module in list(_sys.modules.items()):\n"
     "    _file = getattr(_module, '__file__', None)\n"
-    "    if isinstance(_file, str) and not _os.path.exists(_file):\n"
+    "    if isinstance(_file, str) and _os.path.isabs(_file) and not _os.path.exists(_os.path.dirname(_file)):\n"
     "        del _sys.modules[_name]\n";
 
 static void forget_removed_modules(Instance *c) {

@@ -72,7 +72,7 @@
 
 #include "config.h" /* PANTOCAT_GUID, PANTOCAT_MODEL_IDENTIFIER, PANTOCAT_PYTHON_EXE */
 
-enum Mode { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED, FAILED };
+enum Mode { INSTANTIATED, INITIALIZATION, STEPPING, TERMINATED, FAILED, N_MODES };
 static const char *MODE_NAMES[] = {"instantiated", "in initialization mode", "initialized",
                                    "terminated", "failed"};
 
@@ -81,6 +81,7 @@ enum { T_REAL = 'R', T_INTEGER = 'I', T_BOOLEAN = 'B', T_STRING = 'S', T_OTHER =
 typedef struct State {
     unsigned magic;
     PyObject *object;      /* what the slave's _get_fmu_state returned */
+    int mode;              /* the instance's mode when it was saved (enum Mode) */
     struct State *next;
 } State;
 
@@ -110,7 +111,7 @@ typedef struct Instance {
 #define INSTANCE_MAGIC 0x50434931u /* "PCI1" */
 #define STATE_MAGIC 0x50435331u    /* "PCS1" */
 static const char STATE_HEADER[8] = {'P', 'C', 'F', 'M', 'U', 'S', 'T', '1'};
-#define STATE_HEADER_SIZE (sizeof(STATE_HEADER) + sizeof(PANTOCAT_GUID))
+#define STATE_HEADER_SIZE (sizeof(STATE_HEADER) + sizeof(PANTOCAT_GUID) + 1) /* + the mode byte */
 
 static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
 static Instance *registry = NULL;
@@ -194,19 +195,26 @@ static void log_exception(Instance *c, const char *what) {
     PyObject *text = NULL;
     PyObject *traceback = PyImport_ImportModule("traceback");
     if (traceback != NULL && value != NULL) {
-        PyObject *lines = PyObject_CallMethod(traceback, "format_exception", "OOO",
-                                              type ? type : Py_None, value, tb ? tb : Py_None);
-        if (lines != NULL) {
-            PyObject *empty = PyUnicode_FromString("");
-            if (empty) text = PyUnicode_Join(empty, lines);
-            Py_XDECREF(empty);
-            Py_DECREF(lines);
-        }
+        /* "WHAT failed: Type: message", then the traceback: the reason comes first */
+        PyObject *head = PyObject_CallMethod(traceback, "format_exception_only", "OO", type ? type : Py_None, value);
+        PyObject *lines = PyObject_CallMethod(traceback, "format_exception", "OOO", type ? type : Py_None, value,
+                                              tb ? tb : Py_None);
+        PyObject *empty = PyUnicode_FromString("");
+        PyObject *a = (head && empty) ? PyUnicode_Join(empty, head) : NULL;
+        PyObject *b = (lines && empty) ? PyUnicode_Join(empty, lines) : NULL;
+        if (a != NULL) text = b ? PyUnicode_FromFormat("%s failed: %U\n%U", what, a, b)
+                                : PyUnicode_FromFormat("%s failed: %U", what, a);
+        Py_XDECREF(a);
+        Py_XDECREF(b);
+        Py_XDECREF(empty);
+        Py_XDECREF(head);
+        Py_XDECREF(lines);
     }
     PyErr_Clear();
     const char *utf8 = text ? PyUnicode_AsUTF8(text) : NULL;
     PyErr_Clear();
-    logf_(c, fmi2Error, "%s failed: %s", what, utf8 ? utf8 : "an exception that could not be shown");
+    if (utf8 != NULL) emit(c, fmi2Error, "logStatusError", utf8);
+    else logf_(c, fmi2Error, "%s failed: an exception that could not be shown", what);
     Py_XDECREF(text);
     Py_XDECREF(traceback);
     Py_XDECREF(type);
@@ -266,20 +274,30 @@ static int in_mode(Instance *c, const char *call, int allowed) {
 
 /* ------------------------------------------------------------- Python */
 
-static int python_started_here = 0;
+static pthread_mutex_t python_lock = PTHREAD_MUTEX_INITIALIZER;
+static int python_failed = 0; /* a start that failed is not retried on a half-made interpreter */
 
 static int ensure_python(const fmi2CallbackFunctions *functions, fmi2String name) {
-    if (Py_IsInitialized()) return 1;
+    pthread_mutex_lock(&python_lock);
+    if (Py_IsInitialized() && !python_failed) {
+        pthread_mutex_unlock(&python_lock);
+        return 1;
+    }
     const char *exe = getenv("PANTOCAT_PYTHON");
     if (exe == NULL || *exe == '\0') exe = PANTOCAT_PYTHON_EXE;
-    PyConfig config;
-    PyConfig_InitPythonConfig(&config);
-    config.install_signal_handlers = 0;
-    config.parse_argv = 0;
-    PyStatus status = PyConfig_SetBytesString(&config, &config.program_name, exe);
-    if (!PyStatus_Exception(status)) status = Py_InitializeFromConfig(&config);
-    PyConfig_Clear(&config);
+    PyStatus status = PyStatus_Error("an earlier attempt to start Python failed");
+    if (!python_failed) {
+        PyConfig config;
+        PyConfig_InitPythonConfig(&config);
+        config.install_signal_handlers = 0;
+        config.parse_argv = 0;
+        status = PyConfig_SetBytesString(&config, &config.program_name, exe);
+        if (!PyStatus_Exception(status)) status = Py_InitializeFromConfig(&config);
+        PyConfig_Clear(&config);
+    }
     if (PyStatus_Exception(status)) {
+        python_failed = 1;
+        pthread_mutex_unlock(&python_lock);
         if (functions->logger != NULL)
             functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
                               "could not start Python from %s (%s); set PANTOCAT_PYTHON to the python "
@@ -287,8 +305,8 @@ static int ensure_python(const fmi2CallbackFunctions *functions, fmi2String name
                               exe, status.err_msg ? status.err_msg : "no reason given");
         return 0;
     }
-    python_started_here = 1;
     PyEval_SaveThread(); /* every call takes the GIL itself */
+    pthread_mutex_unlock(&python_lock);
     return 1;
 }
 
@@ -504,8 +522,9 @@ static PyObject *make_slave(Instance *c) {
         return NULL;
     }
     PyObject *args = PyTuple_New(0);
-    PyObject *kwargs = Py_BuildValue("{s:s,s:N,s:O}", "instance_name", c->name, "resources",
-                                     PyUnicode_DecodeFSDefault(c->resources), "visible",
+    PyObject *kwargs = Py_BuildValue("{s:N,s:N,s:O}", "instance_name",
+                                     PyUnicode_DecodeUTF8(c->name, (Py_ssize_t)strlen(c->name), "surrogateescape"),
+                                     "resources", PyUnicode_DecodeFSDefault(c->resources), "visible",
                                      c->visible ? Py_True : Py_False);
     PyObject *slave = (args && kwargs) ? PyObject_Call(cls, args, kwargs) : NULL;
     Py_XDECREF(args);
@@ -922,6 +941,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
     if (s != NULL && state_slot(c, s) != NULL) {   /* update one of this instance's states */
         PyObject *old = s->object;
         s->object = kept;
+        s->mode = c->mode;
         pthread_mutex_unlock(&registry_lock);
         Py_XDECREF(old);
     } else {
@@ -929,6 +949,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
         if (s != NULL) {
             s->magic = STATE_MAGIC;
             s->object = kept;
+            s->mode = c->mode;
             s->next = c->states;
             c->states = s;
             *FMUstate = s;
@@ -945,23 +966,26 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate) {
     COMPONENT(c, comp);
-    if (!in_mode(c, "fmi2SetFMUstate", M(INSTANTIATED) | M(INITIALIZATION) | M(STEPPING) | M(FAILED)))
+    if (!in_mode(c, "fmi2SetFMUstate",
+                 M(INSTANTIATED) | M(INITIALIZATION) | M(STEPPING) | M(TERMINATED) | M(FAILED)))
         return fmi2Error;
+    PyGILState_STATE gil = PyGILState_Ensure();
     pthread_mutex_lock(&registry_lock);
     State *s = find_state(FMUstate);
     PyObject *object = s ? s->object : NULL;
+    int mode = s ? s->mode : FAILED;
+    Py_XINCREF(object);                 /* under the lock: another thread may free the state next */
     pthread_mutex_unlock(&registry_lock);
     if (object == NULL) {
+        PyGILState_Release(gil);
         logf_(c, fmi2Error, "fmi2SetFMUstate: %p is not an FMU state of %s", FMUstate, PANTOCAT_MODEL_IDENTIFIER);
         return fmi2Error;
     }
-    PyGILState_STATE gil = PyGILState_Ensure();
-    Py_INCREF(object);
     fmi2Status status = outcome(c, call_method(c, "_set_fmu_state", Py_BuildValue("(N)", object)), fmi2Error);
     PyGILState_Release(gil);
     if (status <= fmi2Warning) {
         c->discarded = 0;
-        if (c->mode == FAILED) c->mode = STEPPING;
+        c->mode = (enum Mode)mode;      /* the instance is where the state was taken */
     }
     return status;
 }
@@ -1007,6 +1031,15 @@ static PyObject *state_bytes(Instance *c, fmi2FMUstate FMUstate) {
     return bytes;
 }
 
+/* The mode a state was saved in (FAILED for an unknown state). */
+static int state_mode(fmi2FMUstate FMUstate) {
+    pthread_mutex_lock(&registry_lock);
+    State *s = find_state(FMUstate);
+    int mode = s ? s->mode : FAILED;
+    pthread_mutex_unlock(&registry_lock);
+    return mode;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate, size_t *size) {
     COMPONENT(c, comp);
     if (size == NULL) return fmi2Error;
@@ -1032,6 +1065,7 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2
         } else {
             memcpy(serializedState, STATE_HEADER, sizeof STATE_HEADER);
             memcpy(serializedState + sizeof STATE_HEADER, PANTOCAT_GUID, sizeof PANTOCAT_GUID);
+            serializedState[STATE_HEADER_SIZE - 1] = (fmi2Byte)state_mode(FMUstate);
             memcpy(serializedState + STATE_HEADER_SIZE, PyBytes_AS_STRING(bytes), n);
             status = fmi2OK;
         }
@@ -1046,7 +1080,8 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     COMPONENT(c, comp);
     if (FMUstate == NULL || serializedState == NULL || size < STATE_HEADER_SIZE ||
         memcmp(serializedState, STATE_HEADER, sizeof STATE_HEADER) != 0 ||
-        memcmp(serializedState + sizeof STATE_HEADER, PANTOCAT_GUID, sizeof PANTOCAT_GUID) != 0) {
+        memcmp(serializedState + sizeof STATE_HEADER, PANTOCAT_GUID, sizeof PANTOCAT_GUID) != 0 ||
+        (unsigned char)serializedState[STATE_HEADER_SIZE - 1] >= N_MODES) {
         logf_(c, fmi2Error, "fmi2DeSerializeFMUstate: not a serialized state of %s (GUID %s)",
               PANTOCAT_MODEL_IDENTIFIER, PANTOCAT_GUID);
         return fmi2Error;
@@ -1065,6 +1100,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
         } else {
             s->magic = STATE_MAGIC;
             s->object = object;
+            s->mode = (unsigned char)serializedState[STATE_HEADER_SIZE - 1];
             pthread_mutex_lock(&registry_lock);
             s->next = c->states;
             c->states = s;
@@ -1140,7 +1176,18 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
 fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value) {
     COMPONENT(c, comp);
     if (value == NULL || s != fmi2Terminated) return fmi2Discard;
-    *value = c->discarded ? fmi2True : fmi2False;
+    /* a refused step can be retried after a state rollback: terminated only when the slave says it
+     * cannot go on (its _failed attribute) or the instance failed */
+    int failed = c->mode == FAILED;
+    if (!failed && c->discarded) {
+        PyGILState_STATE gil = PyGILState_Ensure();
+        PyObject *flag = PyObject_GetAttrString(c->slave, "_failed");
+        failed = flag != NULL && PyObject_IsTrue(flag) == 1;
+        Py_XDECREF(flag);
+        PyErr_Clear();
+        PyGILState_Release(gil);
+    }
+    *value = failed ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

@@ -452,3 +452,35 @@ def test_reset_after_a_failed_initialization_gives_a_fresh_instance(fmus, line):
         print(json.dumps({"bad": bad, "reset": reset, "good": good, "step": step}))
     ''', fmu=fmus["PantocatCatenary"], line=line)
     assert out == {"bad": 3, "reset": 0, "good": 0, "step": 0}
+
+
+def test_state_rollback_after_a_refused_step_and_a_fresh_instance(fmus, line):
+    """A refused step does not say the instance is terminated (it can be rolled back), and a state
+    set after it brings back the instance's state and mode: the instance steps on identically. A
+    state set in a fresh, only instantiated instance is refused with fmi2Error (restarting a run
+    in another instance is not supported: the catenary's records start at its own start)."""
+    out = _probe('''
+        a, vr = open_fmu("{fmu}")
+        initialize(a, vr, "{line}", AT_50, position=50.0)
+        a.setReal([vr["contact_force"]], [120.0])
+        a.doStep(0.0, 1e-3)
+        saved = a.getFMUstate()
+        blob = a.serializeFMUstate(saved)
+        a.doStep(1e-3, 1e-3)
+        expected = a.getReal([vr["wire_height"]])[0]
+        a.setReal([vr["contact_force"]], [-5.0])
+        refused = status(a.doStep, 2e-3, 1e-3)
+        terminated = a.getBooleanStatus(3)                  # fmi2Terminated
+        restored = status(a.setFMUstate, a.deSerializeFMUstate(blob))
+        a.setReal([vr["contact_force"]], [120.0])
+        a.doStep(1e-3, 1e-3)
+        same = a.getReal([vr["wire_height"]])[0] == expected
+        b, _ = open_fmu("{fmu}")
+        fresh = status(b.setFMUstate, b.deSerializeFMUstate(blob))
+        b.freeInstance()
+        a.terminate()
+        a.freeInstance()
+        print(json.dumps({"refused": refused, "terminated": bool(terminated), "restored": restored, "same": same,
+                          "fresh": fresh}))
+    ''', fmu=fmus["PantocatCatenary"], line=line)
+    assert out == {"refused": 2, "terminated": False, "restored": 0, "same": True, "fresh": 3}

@@ -609,6 +609,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         free_instance(c);
         return NULL;
     }
+    char built[16];
+    snprintf(built, sizeof built, "%d.%d.", PY_MAJOR_VERSION, PY_MINOR_VERSION);
+    if (strncmp(Py_GetVersion(), built, strlen(built)) != 0) {   /* the C API differs between versions */
+        logf_(c, fmi2Error, "%s was built for Python %d.%d; this process runs Python %.20s: build the FMUs "
+              "with this Python (python -m master build-fmus)", PANTOCAT_MODEL_IDENTIFIER, PY_MAJOR_VERSION,
+              PY_MINOR_VERSION, Py_GetVersion());
+        free_instance(c);
+        return NULL;
+    }
     PyGILState_STATE gil = PyGILState_Ensure();
     c->slave = make_slave(c);
     int ok = c->slave != NULL && read_variables(c);

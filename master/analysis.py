@@ -45,19 +45,22 @@ def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -
 RUN_IN_SPANS = 3
 
 
-def _run_in(span_length: float, n_spans: int, start: float, high: float) -> bool:
-    """Whether the default section leaves out the run-in: on a line of six spans or more, when a
-    span at least is left after it."""
-    return n_spans >= 6 and high - (start + RUN_IN_SPANS * span_length) >= span_length
+def _section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float, bool]:
+    """The default section's bounds (m, unchecked) and whether it leaves out the run-in: on a line
+    of six spans or more, when a span at least is left after it."""
+    long_line = n_spans >= 6
+    margin = (2 if long_line else 1) * span_length
+    high = min(end, n_spans * span_length - margin)
+    low = max(start, margin)
+    run_in = long_line and high - (start + RUN_IN_SPANS * span_length) >= span_length
+    if run_in:
+        low = max(low, start + RUN_IN_SPANS * span_length)
+    return low, high, run_in
 
 
 def default_section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float]:
     """The default analysis section (see the module docstring), m."""
-    margin = (2 if n_spans >= 6 else 1) * span_length
-    high = min(end, n_spans * span_length - margin)
-    low = max(start, margin)
-    if _run_in(span_length, n_spans, start, high):
-        low = max(low, start + RUN_IN_SPANS * span_length)
+    low, high, _ = _section(span_length, n_spans, start, end)
     if high <= low:
         raise ParameterError("section", (start, end), f"no analysis section left between {low:.1f} m and "
                              f"{high:.1f} m (the run is too short, or the line too short, for the default)")
@@ -70,8 +73,7 @@ def run_warnings(preset: Preset, section: tuple[float, float] | None = None) -> 
     out = preset.warnings()
     line, sim = preset.catenary.line, preset.simulation
     start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
-    high = min(end, line.length - 2 * line.span_length)
-    if section is None and line.n_spans >= 6 and not _run_in(line.span_length, line.n_spans, start, high):
+    if section is None and line.n_spans >= 6 and not _section(line.span_length, line.n_spans, start, end)[2]:
         out.append(f"the run is too short to leave out the start-up transient ({RUN_IN_SPANS} spans after the "
                    f"start at {start:g} m): the analysis section begins where the pantograph starts")
     return out

@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.catenary.mesh import gap_sizes
 from models.catenary.params import LineGeometry
 
 
@@ -38,12 +37,10 @@ class Stations:
 def build_stations(line: LineGeometry) -> Stations:
     """Place nodes on every support and dropper, and split each gap between them into
     ``max(1, round(gap / element_length))`` equal elements, or into elements graded towards the
-    droppers when ``clamp_element_length`` is set (:func:`models.catenary.mesh.gap_sizes`)."""
+    droppers when ``clamp_element_length`` is set (:meth:`LineGeometry.gap_element_sizes`)."""
     marks = np.concatenate([[0.0], np.asarray(line.dropper_positions), [line.span_length]])
     gaps = np.diff(marks)
-    last = gaps.size - 1
-    sizes = [gap_sizes(float(gap), line.element_length, line.clamp_element_length, line.grading_ratio,
-                       left=i > 0, right=i < last) for i, gap in enumerate(gaps)]
+    sizes = line.gap_element_sizes()
     n_el = np.array([len(s) for s in sizes])
     local = [np.array([0.0])]
     for start, gap, elements in zip(marks[:-1], gaps, sizes):

@@ -80,13 +80,18 @@ class LineGeometry:
         if self.element_length > self.span_length:
             raise ParameterError("element_length", self.element_length, "must not exceed the span length")
 
-    def elements_per_span(self) -> int:
-        """The number of wire elements in a span."""
+    def gap_element_sizes(self) -> list[list[float]]:
+        """The element lengths of each gap of a span between its supports and droppers, in order
+        (graded towards the droppers when ``clamp_element_length`` is set), m."""
         from models.catenary.mesh import gap_sizes
         marks = [0.0, *self.dropper_positions, self.span_length]
         last = len(marks) - 2
-        return sum(len(gap_sizes(b - a, self.element_length, self.clamp_element_length, self.grading_ratio,
-                                 left=i > 0, right=i < last)) for i, (a, b) in enumerate(zip(marks, marks[1:])))
+        return [gap_sizes(b - a, self.element_length, self.clamp_element_length, self.grading_ratio,
+                          left=i > 0, right=i < last) for i, (a, b) in enumerate(zip(marks, marks[1:]))]
+
+    def elements_per_span(self) -> int:
+        """The number of wire elements in a span."""
+        return sum(len(sizes) for sizes in self.gap_element_sizes())
 
     @property
     def length(self) -> float:
@@ -231,12 +236,11 @@ class CatenaryParams:
 
     def __post_init__(self) -> None:
         check_range("gravity", self.gravity, 0.0, 100.0)
-        k = self.droppers.spring_stiffness
-        per_span, total = len(self.line.dropper_positions), len(self.line.dropper_positions) * self.line.n_spans
-        if isinstance(k, tuple) and len(k) not in (per_span, total):
-            raise ParameterError("droppers.spring_stiffness", list(k),
-                                 f"{len(k)} values: give one, {per_span} (one per dropper of a span) or {total} "
-                                 "(one per dropper of the line)")
+        per_span = len(self.line.dropper_positions)
+        try:                                    # a list of k_id must fit the line's droppers
+            self.droppers.spring_stiffnesses(np.ones(per_span * self.line.n_spans), per_span)
+        except ParameterError as err:
+            raise err.within("droppers") from None
 
 
 def check_dropper_model(name: str, field: str = "dropper_model") -> str:

@@ -149,28 +149,80 @@ def dropper_statistics(time: np.ndarray, forces: np.ndarray, static: np.ndarray)
 
 
 def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[float, float]
-                   ) -> tuple[list[dict[str, float]], float]:
+                   ) -> tuple[list[dict[str, Any]], float]:
     """Per registration point its largest uplift (m), and the largest within ``section``."""
-    per_support = [{"x": float(x), "uplift_max": float(uplift[:, i].max())} for i, x in enumerate(support_x)]
+    per_support: list[dict[str, Any]] = [{"x": float(x), "uplift_max": float(uplift[:, i].max())}
+                                         for i, x in enumerate(support_x)]
     inside = (support_x >= section[0]) & (support_x <= section[1])
     return per_support, float(uplift[:, inside].max()) if inside.any() else float("nan")
 
 
+def passage_uplift(support_x: np.ndarray, uplift: np.ndarray, position: np.ndarray, span_length: float
+                   ) -> np.ndarray:
+    """Per registration point the largest uplift (m) during one pantograph's passage: while the
+    pantograph at ``position`` is within half a span of it (NaN where it never is)."""
+    out = np.full(support_x.size, np.nan)
+    for i, x in enumerate(support_x):
+        near = np.abs(position - x) <= 0.5 * span_length
+        if near.any():
+            out[i] = float(uplift[near, i].max())
+    return out
+
+
+def _finite_or_none(value: float) -> float | None:
+    return None if not np.isfinite(value) else float(value)
+
+
+def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_spans: int,
+                          section: tuple[float, float] | None = None) -> list[dict[str, Any]]:
+    """One block per pantograph (leading first): its offset behind the leading one, its analysis
+    section (the default one of its own run over the line, unless ``section`` is given), the 0–20 Hz
+    statistics of its contact force there, the largest uplift at a support of the section during its
+    passage, and its per-span statistics."""
+    t = series["time"]
+    positions = series.get("positions", series["position"][:, None])
+    forces = series.get("contact_forces", series["contact_force"][:, None])
+    offsets = series.get("pantograph_offset", np.zeros(positions.shape[1]))
+    filtered = lowpass(forces, float(t[1] - t[0]))
+    sx, uplift = series["support_x"], series["support_uplift"]
+    out = []
+    for k in range(positions.shape[1]):
+        x, f = positions[:, k], forces[:, k]
+        sec = section if section is not None else default_section(span_length, n_spans, float(x[0]), float(x[-1]))
+        passage = passage_uplift(sx, uplift, x, span_length)
+        inside = (sx >= sec[0]) & (sx <= sec[1]) & np.isfinite(passage)
+        out.append({"index": k + 1, "offset_m": float(offsets[k]), "analysis_section_m": [float(sec[0]), float(sec[1])],
+                    "contact_force": contact_statistics(t, x, f, sec, filtered[:, k]),
+                    "uplift_at_support_max": float(passage[inside].max()) if inside.any() else None,
+                    "spans": span_statistics(t, x, f, span_length, n_spans, filtered[:, k])})
+    return out
+
+
 def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
             section: tuple[float, float] | None = None) -> dict[str, Any]:
-    """Every statistic of a run from its series (the keys of timeseries.npz)."""
-    t, x, f = series["time"], series["position"], series["contact_force"]
-    if section is None:
-        section = default_section(span_length, n_spans, float(x[0]), float(x[-1]))
-    per_support, uplift_max = support_uplift(series["support_x"], series["support_uplift"], section)
+    """Every statistic of a run from its series (the keys of timeseries.npz). The top-level
+    contact-force, uplift and span blocks are the leading pantograph's (as with one pantograph);
+    ``pantographs`` holds one block per pantograph (:func:`pantograph_statistics`), each over its own
+    default section unless ``section`` is given; every support has its largest uplift over the run
+    and during each pantograph's passage."""
+    t, x = series["time"], series["position"]
+    pantographs = pantograph_statistics(series, span_length, n_spans, section)
+    leading = pantographs[0]
+    lo, hi = leading["analysis_section_m"]
+    per_support, uplift_max = support_uplift(series["support_x"], series["support_uplift"], (lo, hi))
+    positions = series.get("positions", x[:, None])
+    for i, entry in enumerate(per_support):
+        passages = [passage_uplift(series["support_x"][i:i + 1], series["support_uplift"][:, i:i + 1],
+                                   positions[:, k], span_length)[0] for k in range(positions.shape[1])]
+        entry["uplift_max_per_passage"] = [_finite_or_none(u) for u in passages]
     droppers = dropper_statistics(t, series["dropper_force"], series["dropper_static_force"])
     for j, d in enumerate(droppers):
         d.update(span=int(series["dropper_span"][j]), index=int(series["dropper_index"][j]),
                  x=float(series["dropper_x"][j]))
-    filtered = lowpass(f, float(t[1] - t[0]))
-    return {"analysis_section_m": [float(section[0]), float(section[1])],
-            "contact_force": contact_statistics(t, x, f, section, filtered),
+    return {"analysis_section_m": [lo, hi],
+            "contact_force": leading["contact_force"],
             "uplift_at_support_max": uplift_max,
             "supports": per_support,
-            "spans": span_statistics(t, x, f, span_length, n_spans, filtered),
+            "spans": leading["spans"],
+            "pantographs": pantographs,
             "droppers": droppers}

@@ -92,6 +92,14 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
         values["simulation.dropper_model"] = models
     if args.speed:
         values["simulation.speed_kmh"] = _numbers("speed", args.speed) or []
+    if args.pantographs:
+        counts = _list_option("pantographs", args.pantographs)
+        for c in counts:
+            if isinstance(c, bool) or not isinstance(c, int) or not c >= 1:
+                raise UsageError(f"--pantographs {c!r}: expected whole numbers >= 1")
+        values["train.pantographs"] = counts
+    if args.spacing:
+        values["train.spacing"] = _numbers("spacing", args.spacing) or []
     for item in args.set:
         name, sep, text = item.partition("=")
         name = name.strip()
@@ -114,6 +122,11 @@ def _add_case_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dropper-loads", action="store_true",
                         help="converged dropper impact peaks: elements graded to 0.05 m at the dropper clamps and a "
                              "0.125 ms time step (about ten times the cost; docs/convergence.md)")
+    parser.add_argument("--pantographs", type=int, metavar="N",
+                        help="raised pantographs, 1-4, the preset's pantograph repeated (default: the preset's "
+                             "train, one pantograph)")
+    parser.add_argument("--spacing", type=float, metavar="M",
+                        help="distance between consecutive pantographs, m (default: the preset's train.spacing)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override any preset parameter by dotted name, e.g. catenary.contact_wire.tension=27000")
 
@@ -161,6 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--dropper", nargs="+", action="extend", metavar="MODEL",
                     help="dropper models, e.g. rod,beam,spring")
     sw.add_argument("--speed", nargs="+", action="extend", metavar="KMH", help="train speeds, km/h, e.g. 250,300,350")
+    sw.add_argument("--pantographs", nargs="+", action="extend", metavar="N",
+                    help="numbers of raised pantographs, e.g. 1,2")
+    sw.add_argument("--spacing", nargs="+", action="extend", metavar="M",
+                    help="distances between consecutive pantographs, m, e.g. 100,200,300,400")
     sw.add_argument("--set", action="append", default=[], metavar="NAME=V1,V2,...",
                     help="values of any preset parameter, e.g. catenary.droppers.spring_stiffness=1.5e6,2.1e6")
     sw.add_argument("--duration", type=float, help="simulated time of every case, s (default: the preset's)")
@@ -206,6 +223,10 @@ def _resolve_preset(args: argparse.Namespace):
         changes["simulation.duration"] = args.duration
     if args.time_step is not None:
         changes["simulation.time_step"] = args.time_step
+    if args.pantographs is not None:
+        changes["train.pantographs"] = args.pantographs
+    if args.spacing is not None:
+        changes["train.spacing"] = args.spacing
     changes.update(_parse_set(args.set))
     return preset.replace(**changes)
 

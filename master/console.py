@@ -65,24 +65,50 @@ def sweep_progress(quiet: bool) -> Callable[[int, int, Any], None]:
 
 
 def format_summary(summary: dict[str, Any], out: Path) -> str:
-    """The lines ``run`` prints: the case, the contact-force statistics, uplift, droppers, timing."""
-    cf = summary["contact_force"]
+    """The lines ``run`` prints: the case, the contact-force statistics (one column per pantograph),
+    uplift, droppers, timing."""
     inp = summary["inputs"]
     t = summary["timing"]
-    lo, hi = summary["analysis_section_m"]
+    pans = summary.get("pantographs") or [{"index": 1, "offset_m": 0.0, "contact_force": summary["contact_force"],
+                                           "analysis_section_m": summary["analysis_section_m"],
+                                           "uplift_at_support_max": summary["uplift_at_support_max"]}]
     slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
     lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
              f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"
              + (f", {inp['coupling']}, exchange every {1000 * inp['exchange_period_s']:g} ms)"
-                if 'coupling' in inp else ")"),
-             f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
-             f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
-             f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
-             f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
-             f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm",
-             f"droppers that went slack: {slack} of {len(summary['droppers'])}",
-             f"wall time {t['wall_s']:.2f} s (real-time factor {t['real_time_factor']:.3f})",
-             f"results: {out}"]
+                if 'coupling' in inp else ")")]
+    if len(pans) == 1:
+        cf = pans[0]["contact_force"]
+        lo, hi = pans[0]["analysis_section_m"]
+        lines += [f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
+                  f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
+                  f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
+                  f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
+                  f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm"]
+    else:
+        width = 14
+
+        def row(label: str, cells: list[str]) -> str:
+            return f"  {label:<20}" + "".join(f"{c:>{width}}" for c in cells)
+
+        def stat(key: str, fmt: str) -> list[str]:
+            return [format(p["contact_force"][key], fmt) for p in pans]
+
+        def uplift(p: dict[str, Any]) -> str:
+            value = p.get("uplift_at_support_max")
+            return "–" if value is None else f"{1000 * value:.1f}"
+        lines += ["contact force 0-20 Hz, each pantograph over its own section:",
+                  row("pantograph", [("leading" if p["index"] == 1 else f"#{p['index']}") for p in pans]),
+                  row("offset (m)", [f"{p['offset_m']:.0f}" for p in pans]),
+                  row("section (m)", [f"{p['analysis_section_m'][0]:.0f}-{p['analysis_section_m'][1]:.0f}"
+                                      for p in pans]),
+                  row("mean (N)", stat("mean", ".1f")), row("std (N)", stat("std", ".1f")),
+                  row("Fm+3s (N)", stat("stat_max", ".1f")), row("Fm-3s (N)", stat("stat_min", ".1f")),
+                  row("max (N)", stat("max", ".1f")), row("min (N)", stat("min", ".1f")),
+                  row("contact loss (%)", stat("loss_pct", ".2f")),
+                  row("uplift, max (mm)", [uplift(p) for p in pans]),
+                  "  (uplift: the largest at a support of the section during the pantograph's passage)"]
+    lines += [f"droppers that went slack: {slack} of {len(summary['droppers'])}",
+              f"wall time {t['wall_s']:.2f} s (real-time factor {t['real_time_factor']:.3f})",
+              f"results: {out}"]
     return "\n".join(lines)
-
-

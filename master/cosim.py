@@ -1,24 +1,25 @@
 """The co-simulation master: a fixed exchange period, Gauss–Seidel or Jacobi ordering.
 
-It drives two *ports*, a catenary and a pantograph, through a small typed protocol (the records of
-:mod:`models.interface`), so the same loop steps FMUs through fmpy (:class:`FmuCatenary`,
-:class:`FmuPantograph`) and, in tests, the slave classes of :mod:`models.coupling.slaves` directly
-(:class:`DirectCatenary`, :class:`DirectPantograph`). The built-in vehicle moves the pantograph at
-constant speed from its start position, with no roof motion.
+It drives *ports*, a catenary and one pantograph per raised pantograph of the train, through a
+small typed protocol (the records of :mod:`models.interface`), so the same loop steps FMUs through
+fmpy (:class:`FmuCatenary`, :class:`FmuPantograph`) and, in tests, the slave classes of
+:mod:`models.coupling.slaves` directly (:class:`DirectCatenary`, :class:`DirectPantograph`). Each
+pantograph has its own contact port of the catenary. The built-in vehicle moves the pantographs at
+constant speed, the leading one from its start position and the others at the train's offsets
+behind it, with the car-roof motion of the preset's recorded CSV, if any.
 
-Time is ``n·h`` from an integer counter. Gauss–Seidel: the pantograph steps first with the
-catenary's outputs at t_n (its height, velocity and the affine model of its next-step height), then
-the catenary steps with the pantograph's force at t_{n+1}. Jacobi: both step from t_n values, the
-catenary with the force extrapolated linearly from the last two exchanges (``extrapolate``), or
-with the force of t_n as it is. ``iterations > 0`` repeats each exchange with the newest values
-after rolling both ports back to t_n (FMU state get/set), for strong coupling.
-"""
+Time is ``n·h`` from an integer counter. Gauss–Seidel: the pantographs step first with the
+catenary's outputs at t_n (its height, velocity and the affine model of its next-step height at
+each one's port), then the catenary steps with the pantographs' forces at t_{n+1}. Jacobi: both
+step from t_n values, the catenary with the force extrapolated linearly from the last two exchanges
+(``extrapolate``), or with the force of t_n as it is. ``iterations > 0`` repeats each exchange with
+the newest values after rolling both ports back to t_n (FMU state get/set), for strong coupling."""
 from __future__ import annotations
 
 import dataclasses
 import math
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, Protocol, TypeVar, get_args
 
@@ -27,21 +28,24 @@ import numpy as np
 from master.fmu import FmuInstance
 from models.coupling.record import Recorder
 from models.coupling.slaves import CatenarySlave, PantographSlave
-from models.coupling.start import StaticHead, static_head
+from models.coupling.start import PantographStatics, StaticHead
 from models.interface import (
     CATENARY,
     PANTOGRAPH,
+    PORT_INPUTS,
     BaseMotion,
     CatenaryInputs,
     HeadSignals,
     PantographInputs,
     WireSignals,
+    port_name,
     record_names,
 )
 from models.pantograph.model import PantographModel
 from models.params import ParameterError
 from models.presets import Preset
 from models.timegrid import step_count, whole_multiple
+from models.train import RoofMotion, load_roof_motion
 
 Coupling = Literal["gauss-seidel", "jacobi"]
 COUPLINGS: tuple[str, ...] = get_args(Coupling)
@@ -83,9 +87,9 @@ class CouplingOptions:
 
 
 class CatenaryPort(Protocol):
-    def initialize(self, position: float, speed: float) -> None: ...
-    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None: ...
-    def outputs(self) -> WireSignals: ...
+    def initialize(self, positions: Sequence[float], speed: float) -> None: ...
+    def step(self, t: float, h: float, inputs: Sequence[CatenaryInputs]) -> None: ...
+    def outputs(self) -> tuple[WireSignals, ...]: ...
     def get_state(self) -> Any: ...
     def set_state(self, state: Any) -> None: ...
     def free_state(self, state: Any) -> None: ...
@@ -105,16 +109,34 @@ NO_BASE_MOTION = BaseMotion(0.0, 0.0)
 
 @dataclass(frozen=True)
 class Vehicle:
-    """Constant speed (m/s) from a start position (m), no roof motion."""
+    """Constant speed (m/s), the leading pantograph from a start position (m), the others at
+    ``offsets`` behind it (m, 0 first), and the car-roof motion under each (None: none)."""
 
     start: float
     speed: float
+    offsets: tuple[float, ...] = (0.0,)
+    roof: RoofMotion | None = None
+
+    @classmethod
+    def of(cls, preset: Preset) -> Vehicle:
+        """The vehicle of ``preset``: its speed, start position and train."""
+        sim, train = preset.simulation, preset.train
+        roof = load_roof_motion(train.roof_motion, train.pantographs) if train.roof_motion is not None else None
+        return cls(sim.start_position, sim.speed, preset.offsets, roof)
+
+    @property
+    def count(self) -> int:
+        return len(self.offsets)
 
     def position(self, t: float) -> float:
+        """The leading pantograph's position at ``t``, m."""
         return self.start + self.speed * t
 
-    def base(self, t: float) -> BaseMotion:
-        return NO_BASE_MOTION
+    def positions(self, t: float) -> list[float]:
+        return [self.start - d + self.speed * t for d in self.offsets]
+
+    def base(self, t: float, index: int = 0) -> BaseMotion:
+        return NO_BASE_MOTION if self.roof is None else self.roof.base(t, index)
 
 
 # ---- in-process ports ---------------------------------------------------------------------------
@@ -138,19 +160,20 @@ class _DirectPort(Generic[SlaveT]):
 
 
 class DirectCatenary(_DirectPort[CatenarySlave]):
-    """A :class:`CatenarySlave` behind the port protocol (no FMI), started against ``head``."""
+    """A :class:`CatenarySlave` behind the port protocol (no FMI), started against ``heads`` (one
+    per pantograph), or unloaded (None)."""
 
-    def __init__(self, slave: CatenarySlave, head: StaticHead | None):
+    def __init__(self, slave: CatenarySlave, heads: Sequence[StaticHead] | None):
         self.slave = slave
-        self.head = head
+        self.heads = heads
 
-    def initialize(self, position: float, speed: float) -> None:
-        self.slave.initialize(position=position, speed=speed, head=self.head)
+    def initialize(self, positions: Sequence[float], speed: float) -> None:
+        self.slave.initialize(positions=positions, speed=speed, heads=self.heads)
 
-    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
+    def step(self, t: float, h: float, inputs: Sequence[CatenaryInputs]) -> None:
         self.slave.do_step(h, inputs)
 
-    def outputs(self) -> WireSignals:
+    def outputs(self) -> tuple[WireSignals, ...]:
         return self.slave.outputs()
 
 
@@ -171,16 +194,26 @@ class DirectPantograph(_DirectPort[PantographSlave]):
         return self.slave.outputs()
 
 
+def preset_static_heads(preset: Preset) -> list[StaticHead]:
+    """Each pantograph's head of ``preset`` at its speed and roof position at time 0, as the
+    catenary's static start needs it (leading first)."""
+    vehicle = Vehicle.of(preset)
+    speed = preset.simulation.speed_kmh
+    return [PantographStatics.of(PantographModel(p), speed, *vehicle.base(0.0, i)).head
+            for i, p in enumerate(preset.pantographs)]
+
+
 def preset_static_head(preset: Preset) -> StaticHead:
-    """The pantograph head of ``preset`` at its speed, as the catenary's static start needs it."""
-    return static_head(PantographModel(preset.pantograph), preset.simulation.speed_kmh)
+    """The leading pantograph's head of ``preset`` (:func:`preset_static_heads`)."""
+    return preset_static_heads(preset)[0]
 
 
-def direct_ports(preset: Preset) -> tuple[DirectCatenary, DirectPantograph]:
-    """In-process ports for a preset (no FMI), the catenary started against the preset's pantograph."""
+def direct_ports(preset: Preset) -> tuple[DirectCatenary, list[DirectPantograph]]:
+    """In-process ports for a preset (no FMI), the catenary started against the preset's pantographs."""
     sim = preset.simulation
-    return (DirectCatenary(CatenarySlave(preset), preset_static_head(preset)),
-            DirectPantograph(PantographSlave(preset.pantograph, time_step=sim.time_step, rho_inf=sim.rho_inf)))
+    return (DirectCatenary(CatenarySlave(preset), preset_static_heads(preset)),
+            [DirectPantograph(PantographSlave(p, time_step=sim.time_step, rho_inf=sim.rho_inf))
+             for p in preset.pantographs])
 
 
 # ---- FMU ports ----------------------------------------------------------------------------------
@@ -194,18 +227,22 @@ assert set(PANTOGRAPH_INPUTS) <= set(PANTOGRAPH.names("input")) and set(HEAD_OUT
 
 
 def fmu_parameters(preset: Preset, preset_ref: str, *, results_folder: str = "", overrides: str = ""
-                   ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The parameters of the catenary and pantograph FMUs for ``preset`` (read by the FMUs from
-    ``preset_ref``, a shipped name or a TOML file, changed by ``overrides``): the catenary starts
-    statically pressed by the preset's pantograph head."""
-    head = preset_static_head(preset)
-    catenary = {"preset": preset_ref, "static_start": True, "head_free_height": head.free_height,
-                "head_compliance": head.compliance, "contact_stiffness": head.contact_stiffness,
-                "results_folder": results_folder}
-    pantograph: dict[str, Any] = {"preset": preset_ref}
+                   ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The parameters of the catenary FMU and of each pantograph's FMU for ``preset`` (read by the
+    FMUs from ``preset_ref``, a shipped name or a TOML file, changed by ``overrides``): the
+    catenary starts statically pressed by the preset's pantograph heads."""
+    catenary: dict[str, Any] = {"preset": preset_ref, "static_start": True, "results_folder": results_folder}
+    for port, head in enumerate(preset_static_heads(preset)):
+        catenary.update({port_name("head_free_height", port): head.free_height,
+                         port_name("head_compliance", port): head.compliance,
+                         port_name("contact_stiffness", port): head.contact_stiffness})
+    pantographs: list[dict[str, Any]] = [{"preset": preset_ref} | ({"index": i + 1} if i else {})
+                                         for i in range(preset.train.pantographs)]
     if overrides:
-        catenary["overrides"] = pantograph["overrides"] = overrides
-    return catenary, pantograph
+        catenary["overrides"] = overrides
+        for par in pantographs:
+            par["overrides"] = overrides
+    return catenary, pantographs
 
 
 class _FmuPort:
@@ -232,19 +269,30 @@ class _FmuPort:
 
 
 class FmuCatenary(_FmuPort):
-    """The catenary FMU behind the port protocol (one setReal and one getReal a step)."""
+    """The catenary FMU behind the port protocol, its ``count`` contact ports used (one setReal and
+    one getReal a step)."""
 
-    INPUTS, OUTPUTS = CATENARY_INPUTS, WIRE_OUTPUTS
+    def __init__(self, instance: FmuInstance, parameters: dict[str, Any], count: int = 1):
+        self.count = count
+        self.INPUTS = ["speed"] + [port_name(n, k) for k in range(count) for n in PORT_INPUTS]
+        self.OUTPUTS = [port_name(n, k) for k in range(count) for n in WIRE_OUTPUTS]
+        super().__init__(instance, parameters)
 
-    def initialize(self, position: float, speed: float) -> None:
-        self.fmu.setup(self.parameters, {"position": position, "speed": speed})
+    def initialize(self, positions: Sequence[float], speed: float) -> None:
+        values = {"speed": speed} | {port_name("position", k): p for k, p in enumerate(positions)}
+        self.fmu.setup(self.parameters, values)
 
-    def step(self, t: float, h: float, inputs: CatenaryInputs) -> None:
-        self.fmu.set_reals_by_ref(self._in, inputs)          # a named tuple in the order of CATENARY_INPUTS
+    def step(self, t: float, h: float, inputs: Sequence[CatenaryInputs]) -> None:
+        values = [inputs[0].speed]
+        for port in inputs:
+            values += [port.position, port.contact_force]
+        self.fmu.set_reals_by_ref(self._in, values)
         self.fmu.do_step(t, h)
 
-    def outputs(self) -> WireSignals:
-        return WireSignals(*self.fmu.get_reals_by_ref(self._out))
+    def outputs(self) -> tuple[WireSignals, ...]:
+        values = self.fmu.get_reals_by_ref(self._out)
+        n = len(WIRE_OUTPUTS)
+        return tuple(WireSignals(*values[k * n:(k + 1) * n]) for k in range(self.count))
 
 
 class FmuPantograph(_FmuPort):
@@ -267,7 +315,8 @@ class FmuPantograph(_FmuPort):
 
 @dataclass(frozen=True)
 class CoSimResult:
-    """Exchanged signals at the communication points (a structured array, time first)."""
+    """Exchanged signals at the communication points (a structured array, time first; the
+    per-pantograph fields have one column per pantograph, leading first)."""
 
     rows: np.ndarray
     wall_time: float
@@ -278,83 +327,109 @@ class CoSimResult:
 
     @property
     def position(self) -> np.ndarray:
-        return self.rows["position"]
+        return self.rows["position"][:, 0]
 
     @property
     def contact_force(self) -> np.ndarray:
+        """The leading pantograph's contact force, N."""
+        return self.rows["contact_force"][:, 0]
+
+    @property
+    def contact_forces(self) -> np.ndarray:
         return self.rows["contact_force"]
 
     @property
     def head_height(self) -> np.ndarray:
-        return self.rows["head_height"]
+        return self.rows["head_height"][:, 0]
 
     @property
     def wire_height(self) -> np.ndarray:
-        return self.rows["wire_height"]
+        return self.rows["wire_height"][:, 0]
 
 
-EXCHANGE_DTYPE = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force", "f8"), ("head_height", "f8"),
-                           ("wire_height", "f8")])
+def exchange_dtype(count: int) -> np.dtype:
+    """The row of one communication point with ``count`` pantographs."""
+    return np.dtype([("time", "f8"), ("position", "f8", (count,)), ("contact_force", "f8", (count,)),
+                     ("head_height", "f8", (count,)), ("wire_height", "f8", (count,))])
 
 
-def cosimulate(catenary: CatenaryPort, pantograph: PantographPort, vehicle: Vehicle, *, duration: float,
-               options: CouplingOptions, progress: Progress | None = None,
+def cosimulate(catenary: CatenaryPort, pantographs: Sequence[PantographPort], vehicle: Vehicle, *,
+               duration: float, options: CouplingOptions, progress: Progress | None = None,
                interrupted: Callable[[], bool] | None = None) -> CoSimResult:
-    """Run the co-simulation for ``duration`` s with ``options`` (its exchange period resolved, see
+    """Run the co-simulation of the catenary and the pantographs (one per contact port, leading
+    first) for ``duration`` s with ``options`` (its exchange period resolved, see
     :meth:`CouplingOptions.for_time_step`); ``progress(exchange, n_exchanges)`` is called now and then;
     ``interrupted()`` before every exchange: when true, the run stops with KeyboardInterrupt, between
     two FMU calls (see :func:`master.interrupt.deferred_interrupt`)."""
     h = options.exchange_period
     if h is None:
         raise ParameterError("exchange_period", h, "must be resolved with CouplingOptions.for_time_step")
+    count = len(pantographs)
+    if count != vehicle.count:
+        raise ValueError(f"{count} pantographs for a vehicle of {vehicle.count}")
     n_steps = step_count(duration, h)
     gauss_seidel = options.coupling == "gauss-seidel"
     iterations = options.iterations
     wall0 = _time.perf_counter()
     speed = vehicle.speed
-    catenary.initialize(vehicle.position(0.0), speed)
-    rec = Recorder(EXCHANGE_DTYPE, capacity=n_steps + 1)
-    wire = catenary.outputs()
-    pantograph.initialize(PantographInputs.of(wire, vehicle.base(0.0), speed))
-    pan_out = pantograph.outputs()
-    force_hist = [math.nan, math.nan]
+    ports = range(count)
+    catenary.initialize(vehicle.positions(0.0), speed)
+    rec = Recorder(exchange_dtype(count), capacity=n_steps + 1)
+    wires = catenary.outputs()
+    for k, pan in enumerate(pantographs):
+        pan.initialize(PantographInputs.of(wires[k], vehicle.base(0.0, k), speed))
+    heads = [pan.outputs() for pan in pantographs]
+    force_hist = [[math.nan, math.nan] for _ in ports]
     report = max(1, n_steps // 100)
     for n in range(n_steps + 1):
         t = n * h
-        rec.append((t, vehicle.position(t), pan_out.contact_force, pan_out.head_height, wire.wire_height))
+        positions = vehicle.positions(t)
+        rec.append((t, positions, [x.contact_force for x in heads], [x.head_height for x in heads],
+                    [w.wire_height for w in wires]))
         if n == n_steps:
             break
         if interrupted is not None and interrupted():
             raise KeyboardInterrupt
-        states = (catenary.get_state(), pantograph.get_state()) if iterations else None
-        force_hist = [force_hist[1], pan_out.contact_force]
-        step_wire = wire.explicit(h) if options.explicit else wire
-        base, position = vehicle.base(t), vehicle.position(t)
-        new_wire = wire
+        states = (catenary.get_state(), [pan.get_state() for pan in pantographs]) if iterations else None
+        for k in ports:
+            force_hist[k] = [force_hist[k][1], heads[k].contact_force]
+        step_wires = [w.explicit(h) for w in wires] if options.explicit else list(wires)
+        bases = [vehicle.base(t, k) for k in ports]
+        new_wires = wires
+        new_heads = heads
         for it in range(iterations + 1):
             if states is not None and it:
                 catenary.set_state(states[0])
-                pantograph.set_state(states[1])
+                for pan, state in zip(pantographs, states[1], strict=True):
+                    pan.set_state(state)
                 # the wire over the step from the previous pass: linear from t_n to its t_{n+1} height
-                velocity = (new_wire.wire_height - wire.wire_height) / h
-                step_wire = (step_wire._replace(wire_velocity=velocity) if not options.explicit
-                             else wire._replace(wire_velocity=velocity).explicit(h))
+                for k in ports:
+                    velocity = (new_wires[k].wire_height - wires[k].wire_height) / h
+                    step_wires[k] = (step_wires[k]._replace(wire_velocity=velocity) if not options.explicit
+                                     else wires[k]._replace(wire_velocity=velocity).explicit(h))
             if gauss_seidel or it:
-                pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
-                new_pan = pantograph.outputs()
-                catenary.step(t, h, CatenaryInputs(position, speed, new_pan.contact_force))
+                new_heads = []
+                for k, pan in enumerate(pantographs):
+                    pan.step(t, h, PantographInputs.of(step_wires[k], bases[k], speed))
+                    new_heads.append(pan.outputs())
+                catenary.step(t, h, [CatenaryInputs(positions[k], speed, new_heads[k].contact_force) for k in ports])
             else:
-                f0, f1 = force_hist
-                force = f1 if (math.isnan(f0) or not options.extrapolate) else 2 * f1 - f0
-                catenary.step(t, h, CatenaryInputs(position, speed, max(force, 0.0)))
-                pantograph.step(t, h, PantographInputs.of(step_wire, base, speed))
-                new_pan = pantograph.outputs()
-            new_wire = catenary.outputs()
+                forces = []
+                for k in ports:
+                    f0, f1 = force_hist[k]
+                    forces.append(max(f1 if (math.isnan(f0) or not options.extrapolate) else 2 * f1 - f0, 0.0))
+                catenary.step(t, h, [CatenaryInputs(positions[k], speed, forces[k]) for k in ports])
+                new_heads = []
+                for k, pan in enumerate(pantographs):
+                    pan.step(t, h, PantographInputs.of(step_wires[k], bases[k], speed))
+                    new_heads.append(pan.outputs())
+            new_wires = catenary.outputs()
         if states is not None:
             catenary.free_state(states[0])
-            pantograph.free_state(states[1])
-        pan_out = new_pan
-        wire = new_wire
+            for pan, state in zip(pantographs, states[1], strict=True):
+                pan.free_state(state)
+        heads = new_heads
+        wires = new_wires
         if progress and (n + 1) % report == 0:
             progress(n + 1, n_steps)
     return CoSimResult(rec.rows, _time.perf_counter() - wall0)

@@ -2,7 +2,8 @@
 
     inputs.toml      the resolved preset and run options
     summary.json     statistics with SI units and stable keys
-    contact.csv      time, position, contact force (raw and 0–20 Hz), head and wire heights
+    contact.csv      time, position, contact force (raw and 0–20 Hz), head and wire heights (the
+                     leading pantograph's, then those of pantograph k with the suffix _k)
     timeseries.npz   every series: the above plus each dropper's force, uplift and load at each
                      support, slack-dropper count
 
@@ -35,7 +36,8 @@ def case_inputs(result: RunResult, extra: dict[str, Any] | None = None) -> dict[
     """summary.json's ``inputs`` block: the case, the solver, and ``extra`` entries."""
     preset, sim = result.preset, result.preset.simulation
     return {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
-            "duration_s": preset.duration, "time_step_s": sim.time_step, **result.info.inputs(), **(extra or {})}
+            "duration_s": preset.duration, "time_step_s": sim.time_step, "pantographs": preset.train.pantographs,
+            "pantograph_offsets_m": list(preset.offsets), **result.info.inputs(), **(extra or {})}
 
 
 def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
@@ -66,13 +68,18 @@ def write_results(result: RunResult, out: Path, *, section: tuple[float, float] 
                                           encoding="utf-8")
         (tmp / "inputs.toml").write_text(result.preset.to_toml(), encoding="utf-8")
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-        filtered = lowpass(result.contact_force, float(result.time[1] - result.time[0]))
+        filtered = lowpass(result.contact_forces, float(result.time[1] - result.time[0]))
         with open(tmp / "contact.csv", "w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
-            w.writerow(["time_s", "position_m", "contact_force_N", "contact_force_20Hz_N", "head_height_m",
-                        "wire_height_m"])
-            w.writerows(np.column_stack([result.time, result.position, result.contact_force, filtered,
-                                         result.head_height, result.wire_height]).tolist())
+            header, columns = ["time_s"], [result.time]
+            for k in range(result.n_pantographs):        # the leading pantograph's, then _2, _3, ...
+                sfx = "" if k == 0 else f"_{k + 1}"
+                header += [f"position{sfx}_m", f"contact_force{sfx}_N", f"contact_force_20Hz{sfx}_N",
+                           f"head_height{sfx}_m", f"wire_height{sfx}_m"]
+                columns += [result.positions[:, k], result.contact_forces[:, k], filtered[:, k],
+                            result.head_heights[:, k], result.wire_heights[:, k]]
+            w.writerow(header)
+            w.writerows(np.column_stack(columns).tolist())
         np.savez_compressed(tmp / "timeseries.npz", **result.series())  # type: ignore[arg-type]
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))

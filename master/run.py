@@ -7,6 +7,7 @@ folder and returns the summary.
 from __future__ import annotations
 
 import shutil
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ from master.interrupt import deferred_interrupt
 from master.results import write_results
 from models.coupling.record import LineLayout, RunInfo, RunResult
 from models.coupling.slaves import FIELDS_FILE
+from models.interface import instance_name
 from models.params import ParameterError
 from models.presets import Preset
 from models.timegrid import step_count, whole_multiple
@@ -64,7 +66,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
     n_out = n_steps // (1 if sim.output_step is None else whole_multiple("simulation.output_step",
                                                                       sim.output_step, sim.time_step)) + 1
     n_dropper = line.n_spans * len(line.dropper_positions)
-    row_bytes = 8 * (n_dropper + 2 * (line.n_spans - 1) + 6)
+    row_bytes = 8 * (n_dropper + 2 * (line.n_spans - 1) + 2 + 4 * preset.train.pantographs)
     if n_out * row_bytes > MAX_RECORD_BYTES:
         raise ParameterError("simulation.duration", preset.duration,
                              f"the run would record {n_out * row_bytes / 2**30:.1f} GiB (more than "
@@ -73,11 +75,25 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
     if section is not None and (section[0] < 0.0 or section[1] > line.length):
         raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
                              f"must lie on the line [0, {line.length:g}] m")
-    if section is None:
-        default_section(line.span_length, line.n_spans, start, end)
-    elif section[1] < start or section[0] > end:
-        raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
-                             f"the pantograph runs over {start:g}–{end:.1f} m only")
+    for k, offset in enumerate(preset.offsets):
+        lo, hi = start - offset, end - offset
+        which = "the pantograph" if k == 0 else f"pantograph {k + 1} ({offset:g} m behind the leading one)"
+        if section is None:
+            try:
+                default_section(line.span_length, line.n_spans, lo, hi)
+            except ParameterError as err:
+                if k == 0:
+                    raise
+                raise ParameterError("train.spacing", preset.train.spacing,
+                                     f"{which} runs over {lo:.1f}–{hi:.1f} m only, which leaves it no analysis "
+                                     "section; lengthen the run (simulation.duration, start_position) or "
+                                     "shorten the spacing") from err
+        elif section[1] < lo or section[0] > hi:
+            raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
+                                 f"{which} runs over {lo:g}–{hi:.1f} m only")
+    if preset.train.roof_motion is not None:
+        from models.train import load_roof_motion
+        load_roof_motion(preset.train.roof_motion, preset.train.pantographs)
     from models.catenary.geometry import build_stations
     from models.catenary.statics import find_shape
     find_shape(preset.catenary, build_stations(line))       # a line that cannot hang (e.g. its encumbrance)
@@ -110,12 +126,18 @@ def run_fmus(preset: Preset, *, options: CouplingOptions = CouplingOptions(), bu
     toml.write_text(preset.to_toml(), encoding="utf-8")
     try:
         dirs = unzip_dirs or {}
-        cat_par, pan_par = fmu_parameters(preset, str(toml), results_folder=str(folder))
-        with FmuInstance(paths["PantocatCatenary"], "catenary", dirs.get("PantocatCatenary")) as cat_fmu, \
-                FmuInstance(paths["PantocatPantograph"], "pantograph", dirs.get("PantocatPantograph")) as pan_fmu:
+        cat_par, pan_pars = fmu_parameters(preset, str(toml), results_folder=str(folder))
+        count = len(pan_pars)
+        with ExitStack() as stack:
+            cat_fmu = stack.enter_context(FmuInstance(paths["PantocatCatenary"], "catenary",
+                                                      dirs.get("PantocatCatenary")))
+            pan_fmus = [stack.enter_context(FmuInstance(paths["PantocatPantograph"], instance_name("pantograph", k),
+                                                        dirs.get("PantocatPantograph")))
+                        for k in range(count)]
             with deferred_interrupt() as interrupted:
-                co = cosimulate(FmuCatenary(cat_fmu, cat_par), FmuPantograph(pan_fmu, pan_par),
-                                Vehicle(sim.start_position, sim.speed), duration=preset.duration, options=options,
+                co = cosimulate(FmuCatenary(cat_fmu, cat_par, count),
+                                [FmuPantograph(fmu, par) for fmu, par in zip(pan_fmus, pan_pars, strict=True)],
+                                Vehicle.of(preset), duration=preset.duration, options=options,
                                 progress=progress, interrupted=interrupted)
         with np.load(folder / FIELDS_FILE) as data:
             fields = {k: data[k] for k in data.files}
@@ -133,7 +155,7 @@ def run_fmus(preset: Preset, *, options: CouplingOptions = CouplingOptions(), bu
     exchanged = {name: co.rows[name][keep] for name in ("time", "position", "contact_force", "wire_height")}
     info = RunInfo(SOLVER_COSIM, sim.time_step, keep.size - 1, coupling=options.coupling, exchange_period=h,
                    iterations=options.iterations)
-    return RunResult.assemble(preset, head_height=co.head_height[keep], catenary_rows=rows,  # type: ignore[arg-type]
+    return RunResult.assemble(preset, head_height=co.rows["head_height"][keep], catenary_rows=rows,  # type: ignore[arg-type]
                               layout=LineLayout.from_arrays(fields), info=info, wall_time=co.wall_time,
                               exchanged=exchanged)
 

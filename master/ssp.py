@@ -1,32 +1,34 @@
 """SSP 1.0 export: the catenary, pantograph and vehicle FMUs with their connections and parameter
 bindings, for FMI importers that run SSP files (libcosim, ecos, ...).
 
-The pantograph's position comes from the vehicle FMU; the catenary's speed input and the
-pantograph's speed input are bound to the run's constant speed. Start values of the inputs that
-initialization reads (the catenary's position and speed, the pantograph's wire height) are bound
-too (the catenary's position, speed and contact force, the pantograph's wire inputs), from the
-static equilibrium computed here, so that an importer that does not propagate connections during
-initialization still starts consistently.
-"""
+One pantograph instance per pantograph of the train (``pantograph``, ``pantograph_2``, ...), each
+wired to its own contact port of the catenary; the pantographs' positions and the car-roof motion
+under them come from the vehicle FMU (a recorded roof motion travels inside the SSP as the CSV
+text); the catenary's and the pantographs' speed inputs are bound to the run's constant speed.
+Start values of the inputs that initialization reads (the catenary's position and speed, the
+pantograph's wire height) are bound too (the catenary's position, speed and contact force, the
+pantograph's wire inputs), from the static equilibrium computed here, so that an importer that does
+not propagate connections during initialization still starts consistently."""
 from __future__ import annotations
 
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from master.cosim import fmu_parameters, preset_static_head
+from master.cosim import Vehicle, fmu_parameters, preset_static_heads
 from master.files import OutputError, check_writable_parent
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
 from models import interface
 from models.coupling.slaves import CatenarySlave
+from models.interface import instance_name, port_name
 from models.presets import Preset
+from models.train import roof_motion_text
 
 UNITS = {unit.name: unit for unit in interface.UNITS}
 SOURCES = {name: unit.model_identifier for name, unit in UNITS.items()}
 #: the name of every component's parameter set: importers that apply one named set to the whole
 #: system (ecos: ``init(parameter_set="case")``) get every component's parameters from it
 PARAMETER_SET = "case"
-CONNECTIONS = interface.connections()
 
 
 def connectors(unit: interface.Unit) -> list[tuple[str, str]]:
@@ -46,32 +48,47 @@ def _value(v: bool | int | float | str) -> str:
 
 def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") -> str:
     """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``,
-    changed by the FMUs' ``overrides``)."""
-    sim = preset.simulation
+    changed by the FMUs' ``overrides``): one pantograph instance per pantograph of its train."""
+    sim, train = preset.simulation, preset.train
+    count = train.pantographs
     cat = CatenarySlave(preset)
-    force0 = cat.initialize(position=sim.start_position, speed=sim.speed, head=preset_static_head(preset))
-    wire = cat.outputs()
-    cat_par, pan_par = fmu_parameters(preset, preset_ref, overrides=overrides)
-    params: dict[str, dict[str, bool | int | float | str]] = {
-        "vehicle": {"start_position": float(sim.start_position), "speed": float(sim.speed)},
-        "catenary": {**cat_par, "position": float(sim.start_position), "speed": float(sim.speed),
-                     "contact_force": float(force0)},
-        "pantograph": {**pan_par, "speed": float(sim.speed), "use_start_wire_height": True,
-                       "start_wire_height": wire.wire_height, "wire_height": wire.wire_height,
-                       "wire_velocity": 0.0, "predicted_height": wire.predicted_height,
-                       "wire_compliance": wire.wire_compliance},
-    }
+    forces = cat.initialize(positions=preset.start_positions(), speed=sim.speed, heads=preset_static_heads(preset))
+    wires = cat.outputs()
+    cat_par, pan_pars = fmu_parameters(preset, preset_ref, overrides=overrides)
+    vehicle: dict[str, bool | int | float | str] = {"start_position": float(sim.start_position),
+                                                    "speed": float(sim.speed)}
+    if count > 1:
+        vehicle["pantographs"] = count
+        vehicle.update({f"offset_{k + 1}": float(d) for k, d in enumerate(preset.offsets) if k})
+    if train.roof_motion is not None:
+        vehicle["roof_motion"] = roof_motion_text(train.roof_motion)     # carried inside the SSP
+    catenary = {**cat_par, "speed": float(sim.speed)}
+    for k, (x0, force) in enumerate(zip(preset.start_positions(), forces, strict=True)):
+        catenary[port_name("position", k)] = float(x0)
+        catenary[port_name("contact_force", k)] = float(force)
+    params: dict[str, dict[str, bool | int | float | str]] = {"vehicle": vehicle, "catenary": catenary}
+    base0 = Vehicle.of(preset)
+    for k, (par, wire) in enumerate(zip(pan_pars, wires, strict=True)):
+        base = base0.base(0.0, k)
+        params[instance_name("pantograph", k)] = {
+            **par, "speed": float(sim.speed), "use_start_wire_height": True,
+            "start_wire_height": wire.wire_height, "wire_height": wire.wire_height, "wire_velocity": 0.0,
+            "predicted_height": wire.predicted_height, "wire_compliance": wire.wire_compliance,
+            "base_displacement": base.base_displacement, "base_velocity": base.base_velocity}
+    components = {"catenary": "catenary", "vehicle": "vehicle"} | {
+        instance_name("pantograph", k): "pantograph" for k in range(count)}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
              'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
              'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
              'version="1.0" name="pantocat">',
              '  <ssd:System name="pantocat">', '    <ssd:Elements>']
-    for comp, fmu in SOURCES.items():
+    for comp, unit in components.items():
+        fmu = SOURCES[unit]
         lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" '
                      'type="application/x-fmu-sharedlibrary">')
         lines.append("        <ssd:Connectors>")
-        for name, kind in connectors(UNITS[comp]):
+        for name, kind in connectors(UNITS[unit]):
             lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
         lines.append("        </ssd:Connectors>")
         lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")
@@ -83,7 +100,7 @@ def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") ->
         lines.append("      </ssd:Component>")
     lines.append("    </ssd:Elements>")
     lines.append("    <ssd:Connections>")
-    for a, av, b, bv in CONNECTIONS:
+    for a, av, b, bv in interface.connections(count):
         lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" '
                      f'endElement="{b}" endConnector="{bv}"/>')
     lines.append("    </ssd:Connections>")

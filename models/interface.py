@@ -14,6 +14,7 @@ connections (:mod:`master.ssp`) and the variable tables of the README (a test co
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Annotated, Literal, NamedTuple, get_type_hints
 
@@ -89,11 +90,11 @@ class HeadSignals(NamedTuple):
 
 
 class VehicleOutputs(NamedTuple):
-    """What the built-in vehicle gives: the pantograph position and the (zero) car-roof motion."""
+    """What the built-in vehicle gives of a pantograph: its position and the car-roof motion under it."""
 
     position: Annotated[float, Signal("m", "pantograph position along the line")]
-    base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement (zero)")]
-    base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity (zero)")]
+    base_displacement: Annotated[float, Signal("m", "car-roof vertical displacement under the pantograph")]
+    base_velocity: Annotated[float, Signal("m/s", "car-roof vertical velocity under the pantograph")]
 
 
 @dataclass(frozen=True)
@@ -152,32 +153,72 @@ def _parameter(name: str, type_: VariableType, unit: str, description: str,
 
 #: droppers of the monitored span given as outputs (0 beyond the span's count)
 N_MONITORED = 9
+#: contact ports of the catenary FMU, one per pantograph (FMI 2.0 has no arrays): port 1 has the
+#: plain names (``position``, ``contact_force``, ``wire_height``, ...), port k > 1 the suffix ``_k``
+CONTACT_PORTS = 4
+#: what a contact port takes at each communication point (the speed is the train's, one for all)
+PORT_INPUTS = ("position", "contact_force")
+#: the pantograph's physical parameters of the catenary's static start, per port
+HEAD_PARAMETERS = ("head_free_height", "head_compliance", "contact_stiffness")
+
+
+def port_name(name: str, port: int) -> str:
+    """The variable ``name`` of contact port ``port`` (0-based: 0 is port 1, the leading pantograph)."""
+    return name if port == 0 else f"{name}_{port + 1}"
+
+
+def instance_name(unit: str, index: int) -> str:
+    """The name of pantograph ``index``'s instance of ``unit`` in a system (0-based: ``pantograph``,
+    ``pantograph_2``, ...)."""
+    return port_name(unit, index)
+
 
 def _overrides(example: str) -> str:
     return (f"`name = value` TOML lines changing the preset by dotted name, e.g. `{example}`; unknown names "
             "are refused")
 
-CATENARY = Unit("catenary", "PantocatCatenary",
-                "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
-    _parameter("preset", "String", "–", "shipped preset name, path of a TOML preset, or its TOML text; "
-               "the pantograph starts at its `simulation.start_position`, from where the `position` "
-               "input must follow on", "seed-350"),
-    _parameter("overrides", "String", "–", _overrides('simulation.dropper_model = "beam"'), ""),
-    _parameter("static_start", "Boolean", "–",
-               "start in static equilibrium pressed by the pantograph head described by the next three "
-               "parameters (else unloaded)", False),
+
+def _ported(variables: tuple[Variable, ...]) -> tuple[Variable, ...]:
+    """``variables`` for port 1, then again for every further port (names suffixed, meaning marked)."""
+    out = list(variables)
+    for port in range(1, CONTACT_PORTS):
+        out += [Variable(port_name(v.name, port), v.causality, v.type, v.unit,
+                         f"{v.description} (contact port {port + 1})", v.start) for v in variables]
+    return tuple(out)
+
+
+_HEAD = (
     _parameter("head_free_height", "Real", "m",
                "static head height with no contact force, above the contact wire's support height", 0.0),
     _parameter("head_compliance", "Real", "m/N", "static drop of the head per newton of contact force", 0.0),
     _parameter("contact_stiffness", "Real", "N/m", "penalty stiffness k_n of the contact", 0.0),
+)
+_CATENARY_PORT_INPUTS = tuple(v for v in _from_record(CatenaryInputs, "input") if v.name in PORT_INPUTS)
+
+CATENARY = Unit("catenary", "PantocatCatenary",
+                "FEM catenary (rod, beam or spring droppers) of the pantocat simulator", (
+    _parameter("preset", "String", "–", "shipped preset name, path of a TOML preset, or its TOML text; "
+               "the leading pantograph starts at its `simulation.start_position`, the others its `train` "
+               "offsets behind it, from where the `position` inputs must follow on", "seed-350"),
+    _parameter("overrides", "String", "–", _overrides('simulation.dropper_model = "beam"'), ""),
+    _parameter("pantographs", "Integer", "–",
+               f"contact ports used, 1–{CONTACT_PORTS}, one per pantograph, spaced by the preset's "
+               "`train.spacing` (0: the preset's `train.pantographs`)", 0),
+    _parameter("static_start", "Boolean", "–",
+               "start in static equilibrium pressed by the pantograph heads described by the next three "
+               "parameters of each port (else unloaded)", False),
+    *_ported(_HEAD),
     _parameter("monitor_span", "Integer", "–", "span whose droppers are output (1-based)", 3),
     _parameter("results_folder", "String", "–",
                "where `catenary_fields.npz` (every dropper force, support uplift and load, every internal "
                "step) is written at terminate (empty: not written)", ""),
-    *_from_record(CatenaryInputs, "input"),
-    *_from_record(WireSignals, "output"),
+    *_ported(_CATENARY_PORT_INPUTS)[:len(PORT_INPUTS)],
+    *(v for v in _from_record(CatenaryInputs, "input") if v.name not in PORT_INPUTS),
+    *_ported(_CATENARY_PORT_INPUTS)[len(PORT_INPUTS):],
+    *_ported(_from_record(WireSignals, "output")),
     Variable("slack_droppers", "output", "Integer", "–", "number of slack droppers"),
-    Variable("uplift_nearest_support", "output", "Real", "m", "contact wire rise at the nearest registration point"),
+    Variable("uplift_nearest_support", "output", "Real", "m",
+             "contact wire rise at the registration point nearest the leading pantograph"),
     *(Variable(f"dropper_force_{i + 1}", "output", "Real", "N",
                f"force of dropper {i + 1} of the monitored span (0 beyond its count)") for i in range(N_MONITORED)),
 ))
@@ -185,8 +226,11 @@ CATENARY = Unit("catenary", "PantocatCatenary",
 PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
                   "Lumped-mass pantograph with penalty contact of the pantocat simulator", (
     _parameter("preset", "String", "–", "shipped preset name, path of a TOML preset, or its TOML text "
-               "(its `[pantograph]` table and time step are used)", "seed-350"),
+               "(its pantograph table and time step are used)", "seed-350"),
     _parameter("overrides", "String", "–", _overrides("pantograph.static_uplift = 90.0"), ""),
+    _parameter("index", "Integer", "–",
+               "which pantograph of the preset's train this is (1: the leading one, its `[pantograph]` table; "
+               "k > 1: its `train.trailing` table, or `[pantograph]` when the train has none)", 1),
     _parameter("use_start_wire_height", "Boolean", "–",
                "start against `start_wire_height` (else against the `wire_height` input)", False),
     _parameter("start_wire_height", "Real", "m", "wire height to start against", 0.0),
@@ -194,37 +238,75 @@ PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
     *_from_record(HeadSignals, "output"),
 ))
 
-VEHICLE = Unit("vehicle", "PantocatVehicle", "Constant-speed vehicle: pantograph position along the line", (
-    _parameter("start_position", "Real", "m", "pantograph position at time 0", 0.0),
+VEHICLE = Unit("vehicle", "PantocatVehicle",
+               "Constant-speed vehicle: each pantograph's position along the line and the car-roof motion under it", (
+    _parameter("start_position", "Real", "m", "leading pantograph's position at time 0", 0.0),
     _parameter("speed", "Real", "m/s", "constant speed", 0.0),
-    *_from_record(VehicleOutputs, "output"),
+    _parameter("pantographs", "Integer", "–", f"pantographs, 1–{CONTACT_PORTS}", 1),
+    *(_parameter(f"offset_{k + 1}", "Real", "m", f"pantograph {k + 1}'s distance behind the leading one", 0.0)
+      for k in range(1, CONTACT_PORTS)),
+    _parameter("roof_motion", "String", "–",
+               "car-roof vertical displacement: path of a CSV (`time_s` and one displacement column in m per "
+               "pantograph, or one for all), or its text; empty: none", ""),
+    *_ported(_from_record(VehicleOutputs, "output")),
 ))
 
 UNITS = (CATENARY, PANTOGRAPH, VEHICLE)
 
 
-def connections() -> list[tuple[str, str, str, str]]:
-    """(from unit, output, to unit, input): every output wired to the inputs of the same name."""
+def _port_of(name: str, port: int) -> str | None:
+    """The plain name of variable ``name`` if it belongs to contact port ``port`` (0-based), else None."""
+    suffixed = re.fullmatch(r"(.+)_([2-9])", name)
+    if port == 0:
+        return None if suffixed else name
+    return suffixed.group(1) if suffixed and int(suffixed.group(2)) == port + 1 else None
+
+
+def connections(pantographs: int = 1) -> list[tuple[str, str, str, str]]:
+    """(from instance, output, to instance, input) of a system of one catenary, one vehicle and
+    ``pantographs`` pantograph instances (:func:`instance_name`): every pantograph wired to its own
+    contact port of the catenary and its own outputs of the vehicle. The speeds are not connected
+    (the master and the SSP set them to the train's speed)."""
     out = []
-    for src in UNITS:
-        for var in src.of("output"):
-            for dst in UNITS:
-                if dst is not src and var.name in dst.names("input"):
-                    out.append((src.name, var.name, dst.name, var.name))
+    pan_in, cat_in = PANTOGRAPH.names("input"), CATENARY.names("input")
+    for k in range(pantographs):
+        pan = instance_name("pantograph", k)
+        for var in CATENARY.of("output"):
+            wire = _port_of(var.name, k)
+            if wire is not None and wire in pan_in:
+                out.append(("catenary", var.name, pan, wire))
+        for var in PANTOGRAPH.of("output"):
+            if port_name(var.name, k) in cat_in:
+                out.append((pan, var.name, "catenary", port_name(var.name, k)))
+        for var in VEHICLE.of("output"):
+            base = _port_of(var.name, k)
+            if base is not None and base in pan_in:
+                out.append(("vehicle", var.name, pan, base))
+            if base is not None and var.name in cat_in:
+                out.append(("vehicle", var.name, "catenary", var.name))
     return out
 
 
 def markdown_table(unit: Unit) -> str:
-    """The README's variable table of ``unit``."""
+    """The README's variable table of ``unit`` (the monitored droppers and the contact ports 2–4 of a
+    variable on one row)."""
     rows = ["| variable | causality | type | unit | meaning |", "|---|---|---|---|---|"]
     monitored = [v for v in unit.variables if v.name.startswith("dropper_force_")]
+    names = set(unit.names("input") + unit.names("output") + unit.names("parameter"))
     for v in unit.variables:
         if v in monitored[1:]:
             continue
+        base = re.fullmatch(r"(.+)_([2-9])", v.name)
+        if base and base.group(1) in names and v not in monitored:
+            continue                                          # a further port, on the first port's row
         name = f"`{v.name}`"
         meaning = v.description
         if v is (monitored[0] if monitored else None):
             name = f"`dropper_force_1` … `dropper_force_{len(monitored)}`"
             meaning = "forces of the droppers of the monitored span (0 beyond its count)"
+        elif f"{v.name}_2" in names:
+            last = max(int(n.rsplit("_", 1)[1]) for n in names if re.fullmatch(rf"{v.name}_[2-9]", n))
+            name = f"`{v.name}`, `{v.name}_2` … `{v.name}_{last}`"
+            meaning = f"{meaning} (port 1: the leading pantograph; `_k`: pantograph k)"
         rows.append(f"| {name} | {v.causality} | {v.type} | {v.unit} | {meaning} |")
     return "\n".join(rows)

@@ -141,7 +141,7 @@ def to_mapping(record: Any) -> dict[str, Any]:
         if dataclasses.is_dataclass(value):
             value = to_mapping(value)
         elif isinstance(value, tuple):
-            value = list(value)
+            value = [to_mapping(v) if dataclasses.is_dataclass(v) else v for v in value]
         elif isinstance(value, dict):
             value = dict(value)
         out[f.name] = value

@@ -27,9 +27,13 @@ def short_line(spans: int = 4, element_length: float = 1.0, **changes: Any) -> P
 def run_direct(preset: Preset, **options: Any) -> np.ndarray:
     """The contact force of a co-simulation of ``preset`` with the in-process slaves; ``options`` of
     :class:`master.cosim.CouplingOptions` (``h`` for the exchange period, default the time step)."""
+    return run_direct_all(preset, **options)[:, 0]
+
+
+def run_direct_all(preset: Preset, **options: Any) -> np.ndarray:
+    """Every pantograph's contact force (nt, p) of :func:`run_direct`."""
     from master.cosim import CouplingOptions, Vehicle, cosimulate, direct_ports
-    cat, pan = direct_ports(preset)
+    cat, pans = direct_ports(preset)
     sim = preset.simulation
     opts = CouplingOptions(exchange_period=options.pop("h", sim.time_step), **options)
-    return cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
-                      options=opts).contact_force
+    return cosimulate(cat, pans, Vehicle.of(preset), duration=preset.duration, options=opts).contact_forces

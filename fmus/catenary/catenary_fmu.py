@@ -2,18 +2,19 @@
 models.coupling.slaves.CatenarySlave); its variables are declared in models.interface.CATENARY.
 
 Parameters: a preset (or TOML file) and ``overrides`` (``name = value`` TOML lines by dotted name);
-the static start against the pantograph head given by three parameters; the monitored span; the
-folder where every dropper's force is written at terminate. Failures are logged and refused through
-the FMI status (do_step returns fmi2Discard), never raised.
-"""
+the number of contact ports used (one per pantograph: port 1 has the plain variable names, port k
+the suffix ``_k``); the static start against each pantograph's head, given by three parameters per
+port; the monitored span; the folder where every dropper's force is written at terminate. Failures
+are logged and refused through the FMI status (do_step returns fmi2Discard), never raised."""
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from fmu_common import SlaveStateMixin, register_unit
-from models.interface import CATENARY, N_MONITORED
+from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, WireSignals, port_name
 from models.presets import load_preset
 
 _DEFAULT = load_preset(str(CATENARY["preset"].start))
+WIRE_FIELDS = WireSignals._fields
 
 
 class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
@@ -29,8 +30,13 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         self._slave = None
         self._failed = None
         self._terminated = False
-        getters = {name: (lambda name=name: self._output(name)) for name in CATENARY.names("output")}
+        self._count = 0
+        getters = {}
+        for port in range(CONTACT_PORTS):
+            for field in WIRE_FIELDS:
+                getters[port_name(field, port)] = lambda port=port, field=field: self._wire(port, field)
         getters["slack_droppers"] = lambda: int(self._output("slack_droppers"))
+        getters["uplift_nearest_support"] = lambda: self._output("uplift_nearest_support")
         for i in range(N_MONITORED):
             getters[f"dropper_force_{i + 1}"] = lambda i=i: self._dropper_force(i)
         register_unit(self, CATENARY, getters)
@@ -45,6 +51,16 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             self.log(f"could not compute {name}: {err}", Fmi2Status.error)
             return float("nan")
 
+    def _wire(self, port, field):
+        """Output ``field`` of contact port ``port`` (0 for a port not used)."""
+        if self._slave is None or self._failed or port >= self._count:
+            return 0.0
+        try:
+            return getattr(self._slave.outputs()[port], field)
+        except Exception as err:
+            self.log(f"could not compute {port_name(field, port)}: {err}", Fmi2Status.error)
+            return float("nan")
+
     def _dropper_force(self, i):
         if self._slave is None or self._failed:
             return 0.0
@@ -55,19 +71,36 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             return float("nan")
         return float(forces[i]) if i < forces.size else 0.0
 
+    def _heads(self, count):
+        from models.coupling.start import StaticHead
+        from models.params import ParameterError
+        heads = []
+        for port in range(count):
+            values = [getattr(self, port_name(name, port)) for name in HEAD_PARAMETERS]
+            try:
+                heads.append(StaticHead(*values))
+            except ParameterError as err:
+                raise ParameterError(port_name(err.field, port), err.value, err.reason) from None
+        return heads
+
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
         try:
             from models.coupling.slaves import CatenarySlave
-            from models.coupling.start import StaticHead
             from models.interface import CatenaryInputs
             from models.presets import load_preset
             preset = load_preset(self.preset).with_overrides(self.overrides)
-            head = (StaticHead(self.head_free_height, self.head_compliance, self.contact_stiffness)
-                    if self.static_start else None)
+            count = int(self.pantographs)
+            if not 0 <= count <= CONTACT_PORTS:
+                raise ValueError(f"pantographs = {count}: must lie in [0, {CONTACT_PORTS}] (0: the preset's)")
+            if count and count != preset.train.pantographs:
+                preset = preset.replace(**{"train.pantographs": count})
+            self._count = preset.train.pantographs
+            heads = self._heads(self._count) if self.static_start else None
             self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
-            self._slave.initialize(position=preset.simulation.start_position, speed=self.speed, head=head)
-            self.contact_force = self._slave.force
+            forces = self._slave.initialize(positions=preset.start_positions(), speed=self.speed, heads=heads)
+            for port in range(self._count):
+                setattr(self, port_name("contact_force", port), float(forces[port]))
             self._inputs = CatenaryInputs
         except Exception as err:   # refuse, never raise into the FMI layer
             self._fail(f"catenary initialization failed: {err}")
@@ -79,7 +112,9 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         if wrong:
             return self._refuse(f"refusing to step: {wrong}")
         try:
-            self._slave.do_step(step_size, self._inputs(self.position, self.speed, self.contact_force))
+            ports = [self._inputs(getattr(self, port_name("position", port)), self.speed,
+                                  getattr(self, port_name("contact_force", port))) for port in range(self._count)]
+            self._slave.do_step(step_size, ports)
             return True
         except Exception as err:
             return self._refuse(f"catenary step at t = {current_time} s refused: {err}")

@@ -2,7 +2,8 @@
 models.coupling.slaves.PantographSlave); its variables are declared in models.interface.PANTOGRAPH.
 The penalty contact spring lives here and is integrated with it.
 
-Parameters: a preset (or TOML file) whose ``[pantograph]`` table and time step are used,
+Parameters: a preset (or TOML file) whose pantograph table (the ``index``-th of its train) and
+time step are used,
 ``overrides`` (``name = value`` TOML lines by dotted name), and the wire height to start against
 (``start_wire_height`` when ``use_start_wire_height``, else the input). Failures are logged and
 refused, never raised.
@@ -50,7 +51,12 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
             from models.presets import load_preset
             preset = load_preset(self.preset).with_overrides(self.overrides)
             sim = preset.simulation
-            self._slave = PantographSlave(preset.pantograph, time_step=sim.time_step, rho_inf=sim.rho_inf)
+            index = int(self.index)
+            if not 1 <= index <= preset.train.pantographs:
+                raise ValueError(f"index = {index}: the preset's train has {preset.train.pantographs} "
+                                 "pantographs (set train.pantographs)")
+            self._slave = PantographSlave(preset.pantographs[index - 1], time_step=sim.time_step,
+                                          rho_inf=sim.rho_inf)
             wire = self.start_wire_height if self.use_start_wire_height else self.wire_height
             self._slave.start(wire_height=wire, speed=self.speed,
                               base=BaseMotion(self.base_displacement, self.base_velocity))

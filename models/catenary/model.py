@@ -17,6 +17,7 @@ with F0_e the static force and r_e the stiffness ratio of the second branch (0 f
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -84,6 +85,10 @@ def _hrz(mass: np.ndarray, k: int, components: tuple[str, ...]) -> np.ndarray:
     return out
 
 
+#: one value per contact point (a sequence or an array)
+Floats = Sequence[float] | np.ndarray
+
+
 class CatenaryModel:
     """Finite-element catenary with a selectable dropper model (``rod``, ``beam`` or ``spring``).
 
@@ -94,6 +99,9 @@ class CatenaryModel:
     every dropper is tension-only (unless ``droppers.tension_only`` is false); messenger supports
     are bilinear springs; steady arms a lumped mass and a vertical spring on the contact wire.
     """
+
+    #: contact points remembered by :meth:`contact_point` (two per pantograph, up to four)
+    POINT_CACHE = 8
 
     def __init__(self, params: CatenaryParams, dropper_model: str = "rod", lumped_mass: bool = False):
         self.params = params
@@ -199,7 +207,7 @@ class CatenaryModel:
         Returns (dofs, N, dN/dx, element): the 4 reduced DOFs of the element holding x (-1 where
         constrained) and the shape-function values, so that w(x) = N·q[dofs] and w'(x) = dN·q[dofs].
         """
-        for cached in self._last_points:             # the current and the next position
+        for cached in self._last_points:
             if cached[0] == x:
                 return cached[1]
         xs = self._xs
@@ -212,7 +220,8 @@ class CatenaryModel:
         le = xs[e + 1] - xs[e]
         n, dn = el.hermite((x - xs[e]) / le, le)
         result = (self.element_dofs[e], n, dn, e)
-        self._last_points = [(x, result), self._last_points[0]] if self._last_points else [(x, result)]
+        # the current and the next position of each pantograph
+        self._last_points = [(x, result), *self._last_points[:self.POINT_CACHE - 1]]
         return result
 
     @cached_property
@@ -232,6 +241,15 @@ class CatenaryModel:
         dofs, n, dn, _ = self.contact_point(x)
         vals = np.where(dofs >= 0, q[np.maximum(dofs, 0)], 0.0)
         return float(n @ vals), float(dn @ vals)
+
+    def load_vectors(self, positions: Floats, forces: Floats) -> tuple[np.ndarray, np.ndarray]:
+        """The loads of several contact points (:meth:`load_vector`; a point off the line loads
+        nothing), their DOFs and values concatenated (a DOF repeats where two share an element)."""
+        parts = [self.load_vector(x, f) for x, f in zip(positions, forces, strict=True)
+                 if 0.0 <= x <= self.length]
+        if not parts:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        return np.concatenate([d for d, _ in parts]), np.concatenate([v for _, v in parts])
 
     def load_vector(self, x: float, force: float) -> tuple[np.ndarray, np.ndarray]:
         """Consistent nodal load Nᵀ(x)·F of an upward point force F (N) on the contact wire at x.

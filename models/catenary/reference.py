@@ -6,6 +6,7 @@ it is the check of the fast scheme. :func:`newton_piecewise` also finds the coup
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from models.catenary.model import CatenaryModel
-from models.catenary.stepper import StepperBase
+from models.catenary.stepper import Floats, HeadStep, StepperBase
 from models.contact import ContactLaw, penalty_law
 from models.integrators import GeneralizedAlpha
 
@@ -24,62 +25,83 @@ class NewtonError(RuntimeError):
 
 @dataclass(frozen=True, slots=True)
 class ReferencePrediction:
-    """The first phase of a reference step: the known right-hand side and the contact position."""
+    """The first phase of a reference step: the known right-hand side and the contact positions."""
 
-    position: float
+    positions: tuple[float, ...]
     rhs: np.ndarray
 
 
 class ReferenceStepper(StepperBase):
     """Semi-smooth Newton with a refactorized tangent at every iteration (see the module docstring)."""
 
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha,
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1,
                  tol: float = 1e-12, max_iter: int = 50):
-        super().__init__(model, dt, scheme)
+        super().__init__(model, dt, scheme, contacts)
         c = self.coef
         self._k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsc()
         self.tol, self.max_iter = tol, max_iter
 
-    def predict(self, position: float) -> ReferencePrediction:
-        return ReferencePrediction(position, self._known_rhs())
+    def predict(self, positions: Floats) -> ReferencePrediction:
+        self._check_count(positions, "positions")
+        return ReferencePrediction(tuple(float(p) for p in positions), self._known_rhs())
 
-    def _iterate(self, p: ReferencePrediction, contact_law: ContactLaw) -> tuple[np.ndarray, np.ndarray, float]:
+    def _iterate(self, p: ReferencePrediction, laws: Sequence[ContactLaw]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return newton_piecewise(self.model, self._k_eff, p.rhs, self.kappa, self._force_offset(),
-                                self.w, p.position, contact_law, self.tol, self.max_iter)
+                                self.w, list(zip(p.positions, laws, strict=True)), self.tol, self.max_iter)
 
-    def solve_penalty(self, prediction: ReferencePrediction, head_free: float, head_compliance: float,
-                      stiffness: float) -> float:
-        x, lam, force = self._iterate(prediction, penalty_law(head_free, head_compliance, stiffness))
-        self._complete(prediction.position, x, lam, force)
-        return force
+    def solve_penalty(self, prediction: ReferencePrediction, heads: Sequence[HeadStep]) -> np.ndarray:
+        self._check_count(heads, "heads")
+        laws = [penalty_law(h.free_height, h.compliance, h.stiffness) for h in heads]
+        x, lam, forces = self._iterate(prediction, laws)
+        self._complete(prediction.positions, x, lam, forces)
+        return forces
 
-    def solve_force(self, prediction: ReferencePrediction, force: float) -> float:
-        x, lam, _ = self._iterate(prediction, lambda z: (force, 0.0))
-        self._complete(prediction.position, x, lam, force)
-        return force
+    def solve_force(self, prediction: ReferencePrediction, forces: Floats) -> np.ndarray:
+        self._check_count(forces, "forces")
+        laws = [_constant(float(f)) for f in forces]
+        x, lam, _ = self._iterate(prediction, laws)
+        given = np.array(forces, float)
+        self._complete(prediction.positions, x, lam, given)
+        return given
 
-    def _complete(self, position: float, x: np.ndarray, lam: np.ndarray, force: float) -> None:
-        dofs, values = self.model.load_vector(position, force)
-        self._finish(x, lam, force, dofs, values)
-        self.contact_wire_height = self.wire_height(position)
-        self.contact_wire_velocity = self.model.wire_displacement(self.v, position)[0]
+    def _complete(self, positions: Floats, x: np.ndarray, lam: np.ndarray, forces: np.ndarray) -> None:
+        dofs, values = self.model.load_vectors(positions, forces)
+        self._finish(x, lam, forces, dofs, values)
+        self.wire_heights = np.array([self.wire_height(p) for p in positions])
+        self.wire_velocities = np.array([self.model.wire_displacement(self.v, p)[0] if 0.0 <= p <= self.model.length
+                                         else 0.0 for p in positions])
+
+
+def _constant(force: float) -> ContactLaw:
+    return lambda z: (force, 0.0)
 
 
 def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray, kappa: np.ndarray,
-                     offset: np.ndarray, w: float, position: float, contact_law: ContactLaw,
-                     tol: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
-    """Semi-smooth Newton on R(x) = A x − r + w B λ(x) − w Nᵀ F(x), refactorizing at every iteration.
+                     offset: np.ndarray, w: float, contacts: Sequence[tuple[float, ContactLaw]],
+                     tol: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Semi-smooth Newton on R(x) = A x − r + w B λ(x) − w Σ_i N_iᵀ F_i(x), refactorizing at every
+    iteration.
 
-    F_lin = offset + κ Bᵀx; λ = (1 − r)·max(0, −F_lin); ``contact_law(z_wire)`` returns the contact
-    force at the wire height z_wire (m above the support height, at ``position``) and its derivative.
-    Returns (x, λ, F).
+    F_lin = offset + κ Bᵀx; λ = (1 − r)·max(0, −F_lin); ``contacts`` holds (position, law) per
+    contact point, where ``law(z_wire)`` returns the contact force at the wire height z_wire (m
+    above the support height, at the position) and its derivative; a point off the line meets the
+    rigid wire of the line's nearest end and loads nothing. Returns (x, λ, forces).
     """
     bl = model.bilinear
     b = bl.matrix(model.n_dof)
-    dofs, n_shape, _, _ = model.contact_point(position)
-    keep = dofs >= 0
-    nvec = sp.csr_matrix((n_shape[keep], (np.zeros(keep.sum(), dtype=int), dofs[keep])), shape=(1, model.n_dof))
-    z0 = model.static_height(position)[0]
+    length = model.length
+    rows, cols, vals, z0 = [], [], [], []
+    for i, (position, _) in enumerate(contacts):
+        if 0.0 <= position <= length:
+            dofs, n_shape, _, _ = model.contact_point(position)
+            keep = dofs >= 0
+            rows += [i] * int(keep.sum())
+            cols += dofs[keep].tolist()
+            vals += n_shape[keep].tolist()
+        z0.append(model.static_height(min(max(position, 0.0), length))[0])
+    k = len(contacts)
+    nmat = sp.csr_matrix((vals, (rows, cols)), shape=(k, model.n_dof))
+    z_static = np.array(z0)
     matrix = sp.csc_matrix(matrix)
     x = splu(matrix).solve(rhs)
     scale = max(1.0, float(np.abs(rhs).max()), float(np.abs(offset).max()) if offset.size else 1.0)
@@ -87,11 +109,14 @@ def newton_piecewise(model: CatenaryModel, matrix: sp.spmatrix, rhs: np.ndarray,
         f_lin = offset + kappa * (b.T @ x)
         slack = f_lin < 0.0
         lam = (1.0 - bl.ratio) * np.where(slack, -f_lin, 0.0)
-        force, dforce = contact_law(z0 + float((nvec @ x)[0]))
-        residual = matrix @ x - rhs + w * (b @ lam) - w * force * nvec.toarray()[0]
+        heights = z_static + nmat @ x
+        forces, dforces = np.zeros(k), np.zeros(k)
+        for i, (_, law) in enumerate(contacts):
+            forces[i], dforces[i] = law(float(heights[i]))
+        residual = matrix @ x - rhs + w * (b @ lam) - w * (nmat.T @ forces)
         if np.abs(residual).max() <= tol * scale:
-            return x, lam, force
+            return x, lam, forces
         coeff = np.where(slack, -(1.0 - bl.ratio) * kappa, 0.0)
-        tangent = matrix + w * (b @ sp.diags(coeff) @ b.T) - (w * dforce) * (nvec.T @ nvec)
+        tangent = matrix + w * (b @ sp.diags(coeff) @ b.T) - w * (nmat.T @ sp.diags(dforces) @ nmat)
         x = x - splu(sp.csc_matrix(tangent)).solve(residual)
     raise NewtonError(f"piecewise-linear Newton iterations did not converge in {max_iter} iterations")

@@ -1,30 +1,35 @@
-"""Fixed-step dynamics of the catenary with tension-only droppers and a moving contact load.
+"""Fixed-step dynamics of the catenary with tension-only droppers and moving contact loads.
 
 One step of the generalized-α scheme (:mod:`models.integrators`) solves
 
-    K_eff x_{n+1} = r_n − w Σ_e b_e λ_e + w Nᵀ(x_p) F,        w = 1 − αf
+    K_eff x_{n+1} = r_n − w Σ_e b_e λ_e + w Σ_i Nᵀ(x_i) F_i,        w = 1 − αf
 
 where r_n holds everything known at t_n, λ_e = F_e − F_e^lin ≥ 0 is the correction of each
 piecewise-linear element (non-zero only while a dropper is slack or a support unloaded, see
-:mod:`models.catenary.model`) and F the contact force at the pantograph position x_p.
+:mod:`models.catenary.model`) and F_i the contact force of pantograph i at its position x_i
+(several pantographs: the leading one first).
 
 :class:`CatenaryStepper` factorizes K_eff once (banded Cholesky) with every element in its loaded
 state, and never again: the corrections enter through precomputed influence vectors
-Z = K_eff⁻¹B (Woodbury / capacitance method) and the moving load through K_eff⁻¹ applied to the
-four DOFs of the element under the pantograph (recomputed only when the pantograph enters a new
+Z = K_eff⁻¹B (Woodbury / capacitance method) and each moving load through K_eff⁻¹ applied to the
+four DOFs of the element under its pantograph (recomputed only when the pantograph enters a new
 element). The unknowns λ and F then solve a small linear complementarity problem
-(:mod:`models.lcp`) whose matrix is the capacitance matrix BᵀZ bordered by the contact terms.
+(:mod:`models.lcp`) whose matrix is the capacitance matrix BᵀZ bordered by one row and column per
+contact point; the contacts couple through N_i·K_eff⁻¹·N_jᵀ (the ``ng`` matrix of a prediction),
+which is at round-off (1e-14 of the diagonal) for pantographs 10 m or more apart, since K_eff⁻¹
+of an implicit step decays within metres (docs/multiple.md).
 
 A step has two phases. :meth:`CatenaryStepper.predict` returns a :class:`StepPrediction` (the
-force-free solution at t_{n+1} and what the finishing call needs of the contact point); one
-finishing call then takes it: :meth:`~CatenaryStepper.solve_penalty` (contact solved with the
-pantograph head, the monolithic solver), :meth:`~CatenaryStepper.solve_force` (a given force, the
+force-free solution at t_{n+1} and what the finishing call needs of each contact point); one
+finishing call then takes it: :meth:`~CatenaryStepper.solve_penalty` (contacts solved with the
+pantograph heads, the monolithic solver), :meth:`~CatenaryStepper.solve_force` (given forces, the
 co-simulation slave); :meth:`~CatenaryStepper.affine_response` reads the affine model of the wire
-height from a prediction without finishing the step. The refactorizing check of this scheme is
+heights from a prediction without finishing the step. The refactorizing check of this scheme is
 :class:`models.catenary.reference.ReferenceStepper`.
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import cached_property
 from typing import Any, NamedTuple, Protocol, TypeVar
 
@@ -33,7 +38,7 @@ import scipy.sparse as sp
 from scipy.linalg import blas, lapack
 
 from models.catenary.assembly import to_banded_upper
-from models.catenary.model import CatenaryModel
+from models.catenary.model import CatenaryModel, Floats
 from models.contact import contact_flexibility
 from models.integrators import GeneralizedAlpha
 from models.lcp import solve_lcp, solve_linear
@@ -44,49 +49,81 @@ def _extension(vec: np.ndarray, dofs: np.ndarray, signs: np.ndarray) -> np.ndarr
     return vec[..., dofs[:, 0]] * signs[:, 0] + vec[..., dofs[:, 1]] * signs[:, 1]
 
 
-class StepPrediction(NamedTuple):
-    """The first phase of a step to t_{n+1} (:meth:`CatenaryStepper.predict`), taken by one
-    finishing call: its ``x_free`` array becomes the new state in place. (An immutable named tuple:
-    made every step, it is four times cheaper to build than a frozen dataclass.)
+class ContactPoint(NamedTuple):
+    """One contact point of a step's prediction (:class:`StepPrediction`), at t_{n+1}.
 
-    position: pantograph position at t_{n+1}, m; x_free: DOF vector at t_{n+1} with no contact
-    force and the piecewise-linear elements in their state at t_n; shape, load_dofs, shape_kept:
-    Hermite values of the contact point on its element's four DOFs, and those of the unconstrained
-    DOFs; wire_static, wire_free: contact wire height at the contact point (m above its support
-    height) in the static state and in x_free; ng: N·K_eff⁻¹·Nᵀ at the contact point, m/N;
-    q: the complementarity offsets of the switching elements at zero contact force (q / w, N);
-    g4t, btg4: influence rows K_eff⁻¹ of the element's DOFs, and their extensions Bᵀ·K_eff⁻¹.
-    """
+    position: m along the line; shape, load_dofs, shape_kept: Hermite values of the contact point
+    on its element's four DOFs, and those of the unconstrained DOFs (all zero off the line: a
+    pantograph not yet on the line, or past its end, presses on the rigid wire of the line's end);
+    wire_static, wire_free: contact wire height at the point (m above its support height) in the
+    static state and with no contact force; g4t: influence rows K_eff⁻¹ of the element's DOFs
+    (4, n); btg: Bᵀ·K_eff⁻¹·Nᵀ, the switching elements' extension per newton at the point."""
 
     position: float
-    x_free: np.ndarray
     shape: np.ndarray
     load_dofs: np.ndarray
     shape_kept: np.ndarray
     wire_static: float
     wire_free: float
-    ng: float
-    q: np.ndarray
     g4t: np.ndarray
-    btg4: np.ndarray
+    btg: np.ndarray
+    dofs: np.ndarray
+
+
+class StepPrediction(NamedTuple):
+    """The first phase of a step to t_{n+1} (:meth:`CatenaryStepper.predict`), taken by one
+    finishing call: its ``x_free`` array becomes the new state in place. (An immutable named tuple:
+    made every step, it is four times cheaper to build than a frozen dataclass.)
+
+    x_free: DOF vector at t_{n+1} with no contact force and the piecewise-linear elements in their
+    state at t_n; contacts: one :class:`ContactPoint` per contact, leading pantograph first;
+    ng: N·K_eff⁻¹·Nᵀ between the contact points (c × c), m/N; q: the complementarity offsets of the
+    switching elements at zero contact force (q / w, N).
+    """
+
+    x_free: np.ndarray
+    contacts: tuple[ContactPoint, ...]
+    ng: np.ndarray
+    q: np.ndarray
+
+    @property
+    def positions(self) -> tuple[float, ...]:
+        return tuple(c.position for c in self.contacts)
+
+    @property
+    def wire_free(self) -> np.ndarray:
+        return np.array([c.wire_free for c in self.contacts])
+
+
+class HeadStep(NamedTuple):
+    """A pantograph head within one step, as the catenary's implicit contact needs it: its height
+    at t_{n+1} with no contact force (m, the wire's datum), its drop per newton of contact force
+    there (m/N) and the penalty stiffness k_n (N/m)."""
+
+    free_height: float
+    compliance: float
+    stiffness: float
 
 
 P = TypeVar("P")
 
 
 class Stepper(Protocol[P]):
-    """What the solvers need of a catenary stepper (the fast one and the reference one)."""
+    """What the solvers need of a catenary stepper (the fast one and the reference one), for
+    ``contacts`` contact points (pantographs), leading first."""
 
     x: np.ndarray
     lam: np.ndarray
-    contact_force: float
-    contact_wire_height: float
-    contact_wire_velocity: float
+    contacts: int
+    contact_forces: np.ndarray
+    wire_heights: np.ndarray
+    wire_velocities: np.ndarray
 
-    def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None: ...
-    def predict(self, position: float) -> P: ...
-    def solve_penalty(self, prediction: P, head_free: float, head_compliance: float, stiffness: float) -> float: ...
-    def solve_force(self, prediction: P, force: float) -> float: ...
+    def set_static_state(self, x: np.ndarray, lam: np.ndarray, forces: Floats,
+                         positions: Floats) -> None: ...
+    def predict(self, positions: Floats) -> P: ...
+    def solve_penalty(self, prediction: P, heads: Sequence[HeadStep]) -> np.ndarray: ...
+    def solve_force(self, prediction: P, forces: Floats) -> np.ndarray: ...
     def element_forces(self) -> np.ndarray: ...
     def get_state(self) -> dict[str, Any]: ...
     def restore(self, state: dict[str, Any]) -> None: ...
@@ -96,12 +133,17 @@ class StepperBase:
     """State and bookkeeping shared by the fast and the reference steppers.
 
     State at t_n: x, v, a (DOF vectors), lam (corrections λ of the piecewise-linear elements), and
-    the contact load applied at t_n (its DOFs and consistent nodal values).
+    the contact loads applied at t_n (their DOFs and consistent nodal values, every contact's
+    together). ``contacts`` is the number of contact points (pantographs); a contact point off the
+    line presses on the rigid wire of the line's end and loads nothing.
     """
 
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1):
+        if contacts < 1:
+            raise ValueError(f"contacts = {contacts}: at least one contact point")
         self.model = model
         self.dt = dt
+        self.contacts = contacts
         self.coef = scheme.coefficients(dt)
         c = self.coef
         self.w = c.force_weight
@@ -114,15 +156,19 @@ class StepperBase:
         self.lam = np.zeros(bl.n)
         self.load_dofs = np.zeros(0, dtype=np.int64)
         self.load_values = np.zeros(0)
-        self.contact_force = 0.0
-        #: contact wire height (m above its support height) and vertical velocity (m/s) at the
+        self.contact_forces = np.zeros(contacts)
+        #: contact wire height (m above its support height) and vertical velocity (m/s) at each
         #: contact point at t_n
-        self.contact_wire_height = float("nan")
-        self.contact_wire_velocity = float("nan")
+        self.wire_heights = np.full(contacts, np.nan)
+        self.wire_velocities = np.full(contacts, np.nan)
         self._alpha, self._beta = model.rayleigh
         safe = np.where(bl.dofs >= 0, bl.dofs, 0)
         self._bl_dofs = safe
         self._bl_signs = bl.signs * (bl.dofs >= 0)
+
+    def _check_count(self, values: Sequence[Any] | np.ndarray, what: str) -> None:
+        if len(values) != self.contacts:
+            raise ValueError(f"{len(values)} {what} for {self.contacts} contact points")
 
     # ---- element forces -------------------------------------------------------------------------
     def _ext(self, vec: np.ndarray) -> np.ndarray:
@@ -156,11 +202,14 @@ class StepperBase:
         return self._add_previous_loads(m.M @ pm + m.C @ pc + m.K @ pk)
 
     def _add_previous_loads(self, rhs: np.ndarray) -> np.ndarray:
-        """Add the t_n share (αf) of the corrections and of the contact load."""
+        """Add the t_n share (αf) of the corrections and of the contact loads."""
         af = self.coef.alpha_f
         if af:
             self._scatter_corrections(rhs, self.lam, af)
-            rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
+            if self.load_dofs.size <= 4:
+                rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
+            else:
+                np.add.at(rhs, self.load_dofs, af * self.load_values)   # two contacts may share a DOF
         return rhs
 
     @cached_property
@@ -168,43 +217,69 @@ class StepperBase:
         """B, the n × ne matrix of the element directions."""
         return self.bl.matrix(self.model.n_dof)
 
-    def _finish(self, x_new: np.ndarray, lam: np.ndarray, force: float, load_dofs: np.ndarray,
+    def _finish(self, x_new: np.ndarray, lam: np.ndarray, forces: np.ndarray, load_dofs: np.ndarray,
                 load_values: np.ndarray) -> None:
         self.v, self.a = self.coef.update(x_new, self.x, self.v, self.a)
         self.x = x_new
         self.lam = lam
-        self.contact_force = force
+        self.contact_forces = forces
         self.load_dofs, self.load_values = load_dofs, load_values
 
     def get_state(self) -> dict:
         """A deep copy of the state (for save/restore)."""
         return {"x": self.x.copy(), "v": self.v.copy(), "a": self.a.copy(), "lam": self.lam.copy(),
                 "load_dofs": self.load_dofs.copy(), "load_values": self.load_values.copy(),
-                "contact_force": self.contact_force, "contact_wire_height": self.contact_wire_height,
-                "contact_wire_velocity": self.contact_wire_velocity}
+                "contact_forces": self.contact_forces.copy(), "wire_heights": self.wire_heights.copy(),
+                "wire_velocities": self.wire_velocities.copy()}
 
     def restore(self, state: dict) -> None:
         self.x, self.v, self.a = state["x"].copy(), state["v"].copy(), state["a"].copy()
         self.lam = state["lam"].copy()
         self.load_dofs, self.load_values = state["load_dofs"].copy(), state["load_values"].copy()
-        self.contact_force = state["contact_force"]
-        self.contact_wire_height = state["contact_wire_height"]
-        self.contact_wire_velocity = state["contact_wire_velocity"]
+        self.contact_forces = np.array(state["contact_forces"], float)
+        self.wire_heights = np.array(state["wire_heights"], float)
+        self.wire_velocities = np.array(state["wire_velocities"], float)
 
-    def set_static_state(self, x: np.ndarray, lam: np.ndarray, force: float, position: float) -> None:
-        """Start at rest in a static equilibrium (x, corrections λ, contact force at ``position``)."""
+    def set_static_state(self, x: np.ndarray, lam: np.ndarray, forces: Floats,
+                         positions: Floats) -> None:
+        """Start at rest in a static equilibrium (x, corrections λ, the contact forces at
+        ``positions``, leading first)."""
+        self._check_count(forces, "forces")
+        self._check_count(positions, "positions")
         self.x = np.array(x, float)
         self.v = np.zeros_like(self.x)
         self.a = np.zeros_like(self.x)
         self.lam = np.array(lam, float)
-        self.contact_force = float(force)
-        self.load_dofs, self.load_values = self.model.load_vector(position, force)
-        self.contact_wire_height = self.wire_height(position)
-        self.contact_wire_velocity = 0.0
+        self.contact_forces = np.array(forces, float)
+        self.load_dofs, self.load_values = self.model.load_vectors(positions, self.contact_forces)
+        self.wire_heights = np.array([self.wire_height(p) for p in positions])
+        self.wire_velocities = np.zeros(self.contacts)
 
     def wire_height(self, position: float) -> float:
-        """Contact wire height above its support height at ``position`` and t_n, m."""
+        """Contact wire height above its support height at ``position`` and t_n, m (off the line,
+        that of the line's nearest end)."""
+        length = self.model.length
+        if not 0.0 <= position <= length:
+            return self.model.static_height(min(max(position, 0.0), length))[0]     # the wire is held there
         return self.model.static_height(position)[0] + self.model.wire_displacement(self.x, position)[0]
+
+
+class _ContactCache:
+    """The influence columns one contact point uses (:meth:`CatenaryStepper._enter_element`)."""
+
+    def __init__(self, n: int, m: int):
+        self.chunk: tuple[int, int] | None = None
+        self.chunk_gt = np.zeros((0, n))
+        self.chunk_btg = np.zeros((m, 0))
+        self.col_of = np.zeros(0, dtype=np.int64)
+        self.element = -1
+        self.elem_g = np.zeros((4, n))
+        self.elem_btg = np.zeros((m, 4))
+        self.elem_etg = np.zeros((4, 4))
+
+
+_OFF_DOFS = np.full(4, -1, dtype=np.int64)
+_NO_DOFS = np.zeros(0, dtype=np.int64)
 
 
 class CatenaryStepper(StepperBase):
@@ -215,8 +290,8 @@ class CatenaryStepper(StepperBase):
     update a single (2 × 3)·S product.
     """
 
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha):
-        super().__init__(model, dt, scheme)
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1):
+        super().__init__(model, dt, scheme, contacts)
         c = self.coef
         n = model.n_dof
         k_eff = (c.m_eff * model.M + c.c_eff * model.C + c.k_eff * model.K).tocsr()
@@ -257,20 +332,18 @@ class CatenaryStepper(StepperBase):
         kt = self.w * self._kappa_nl
         self._kt = kt
         m = nl.size
-        self._lcp = np.zeros((m + 1, m + 1), order="F")
+        k = contacts
+        # the complementarity matrix: the switching elements' block, bordered by one row and column
+        # per contact point (filled at each step)
+        self._lcp = np.zeros((m + k, m + k), order="F")
         self._lcp[:m, :m] = np.diag(1.0 / (kt * (1.0 - self.bl.ratio[nl]))) - self._h
-        self._active = np.zeros(m + 1, dtype=bool)
+        self._active = np.zeros(m + k, dtype=bool)
         self._zero_m = np.zeros(m)
-        # influence columns of the contact-wire elements around the pantograph (_load_chunk), and
-        # those of the element under it (_enter_element)
-        self._chunk: tuple[int, int] | None = None
-        self._chunk_gt = np.zeros((0, n))
-        self._chunk_btg = np.zeros((m, 0))
-        self._col_of = np.zeros(0, dtype=np.int64)
-        self._element = -1
-        self._elem_g = np.zeros((4, n))
-        self._elem_btg = np.zeros((m, 4))
-        self._elem_etg = np.zeros((4, 4))
+        # influence columns of the contact-wire elements around each contact point (_load_chunk),
+        # and those of the element under it (_enter_element)
+        self._caches = [_ContactCache(n, m) for _ in range(contacts)]
+        self._off_g4t = np.zeros((4, n))
+        self._off_btg = np.zeros(m)
 
     def _ext_nl(self, vec: np.ndarray) -> np.ndarray:
         """Bᵀvec for the switching elements; ``vec`` of shape (n,) or (3, n)."""
@@ -279,14 +352,14 @@ class CatenaryStepper(StepperBase):
     def _bind(self) -> None:
         self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]
 
-    def _finish(self, x_new, lam, force, load_dofs, load_values) -> None:
+    def _finish(self, x_new, lam, forces, load_dofs, load_values) -> None:
         state = np.empty_like(self._state)
         self._state[0] = x_new - self._state[0]            # dx, in place: the old x is not needed
         np.dot(self._update, self._state, out=state[1:])
         state[0] = x_new
         self._state = state
         self._bind()
-        self.lam, self.contact_force = lam, force
+        self.lam, self.contact_forces = lam, forces
         self.load_dofs, self.load_values = load_dofs, load_values
 
     def get_state(self) -> dict:
@@ -300,8 +373,8 @@ class CatenaryStepper(StepperBase):
         self._state = np.stack([self.x, self.v, self.a])
         self._bind()
 
-    def set_static_state(self, x, lam, force, position) -> None:
-        super().set_static_state(x, lam, force, position)
+    def set_static_state(self, x, lam, forces, positions) -> None:
+        super().set_static_state(x, lam, forces, positions)
         self._state = np.stack([self.x, self.v, self.a])
         self._bind()
 
@@ -318,7 +391,7 @@ class CatenaryStepper(StepperBase):
     #: contact-wire elements whose influence columns are computed together
     CHUNK = 64
 
-    def _load_chunk(self, element: int) -> None:
+    def _load_chunk(self, cache: _ContactCache, element: int) -> None:
         """Influence columns K_eff⁻¹e_j of every contact-wire DOF of the elements
         [element, element + CHUNK), in one multi-right-hand-side solve."""
         n = self.model.n_dof
@@ -329,116 +402,173 @@ class CatenaryStepper(StepperBase):
         unit = np.zeros((n, cols.size), order="F")
         unit[cols, np.arange(cols.size)] = 1.0
         g = self._solve(unit)
-        self._chunk = (lo, hi)
-        self._chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
-        self._chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
-        self._col_of = np.full(n + 1, cols.size, dtype=np.int64)                    # -1 maps to the zero row
-        self._col_of[cols] = np.arange(cols.size)
+        cache.chunk = (lo, hi)
+        cache.chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
+        cache.chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
+        cache.col_of = np.full(n + 1, cols.size, dtype=np.int64)                    # -1 maps to the zero row
+        cache.col_of[cols] = np.arange(cols.size)
 
-    def _enter_element(self, element: int, dofs: np.ndarray) -> None:
-        if self._chunk is None or not self._chunk[0] <= element < self._chunk[1]:
-            self._load_chunk(element)
-        cols = self._col_of[dofs]                      # dof -1 -> index n -> the zero row
-        self._elem_g = g4t = self._chunk_gt[cols]
-        self._elem_btg = self._chunk_btg[:, cols]
-        self._elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
-        self._element = element
+    def _enter_element(self, cache: _ContactCache, element: int, dofs: np.ndarray) -> None:
+        if cache.chunk is None or not cache.chunk[0] <= element < cache.chunk[1]:
+            self._load_chunk(cache, element)
+        cols = cache.col_of[dofs]                      # dof -1 -> index n -> the zero row
+        cache.elem_g = g4t = cache.chunk_gt[cols]
+        cache.elem_btg = cache.chunk_btg[:, cols]
+        cache.elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
+        cache.element = element
 
     def _known_rhs(self) -> np.ndarray:
         return self._add_previous_loads(self._mk @ (self._rhs_coef @ self._state).ravel())
 
-    def predict(self, position: float) -> StepPrediction:
-        """Start the step to t_{n+1}, when the pantograph is at ``position`` (m).
-
-        The prediction's ``wire_free`` is the contact wire height at the contact point (m, above
-        its support height) if the contact force at t_{n+1} were zero and the piecewise-linear
-        elements kept their state; ``w·ng`` its rise per newton of upward contact force (m/N)."""
-        x_free = self._solve(self._known_rhs())
+    def _contact(self, i: int, position: float, x_free: np.ndarray) -> tuple[ContactPoint, np.ndarray]:
+        """Contact point ``i`` at ``position`` and its N·K_eff⁻¹·Nᵀ (its element's 4 × 4 block)."""
+        length = self.model.length
+        if not 0.0 <= position <= length:
+            z0 = self.model.static_height(min(max(position, 0.0), length))[0]
+            shape = np.zeros(4)
+            return (ContactPoint(position, shape, _NO_DOFS, _NO_DOFS.astype(float), z0, z0, self._off_g4t,
+                                 self._off_btg, _OFF_DOFS), np.zeros((4, 4)))
         dofs, n_shape, _, element = self.model.contact_point(position)
-        if element != self._element:
-            self._enter_element(element, dofs)
+        cache = self._caches[i]
+        if element != cache.element:
+            self._enter_element(cache, element, dofs)
         keep = dofs >= 0
         load_dofs, shape_kept = dofs[keep], n_shape[keep]
         z0 = self.model.static_height(position)[0]
+        point = ContactPoint(position, n_shape, load_dofs, shape_kept, z0, z0 + float(shape_kept @ x_free[load_dofs]),
+                             cache.elem_g, cache.elem_btg @ n_shape, dofs)
+        return point, cache.elem_etg
+
+    def predict(self, positions: Floats) -> StepPrediction:
+        """Start the step to t_{n+1}, when the pantographs are at ``positions`` (m, leading first).
+
+        Each contact point's ``wire_free`` is the contact wire height there (m, above its support
+        height) if the contact forces at t_{n+1} were zero and the piecewise-linear elements kept
+        their state; ``w·ng`` the rise of the heights per newton of upward contact force (m/N)."""
+        self._check_count(positions, "positions")
+        x_free = self._solve(self._known_rhs())
+        points, blocks = zip(*(self._contact(i, p, x_free) for i, p in enumerate(positions)), strict=True)
+        k = self.contacts
+        ng = np.empty((k, k))
+        for i, (pi, block) in enumerate(zip(points, blocks, strict=True)):
+            ng[i, i] = float(pi.shape @ block @ pi.shape)
+            for j in range(i + 1, k):
+                pj = points[j]
+                # N_j·K_eff⁻¹·N_iᵀ from contact i's influence rows at contact j's DOFs (zero off the line)
+                cross = float(pi.shape @ np.where(pj.dofs >= 0, pi.g4t[:, np.maximum(pj.dofs, 0)], 0.0) @ pj.shape)
+                ng[i, j] = ng[j, i] = cross
         ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
         q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
              + self._kappa_nl * self._ext_nl(x_free)) / self._kt
-        return StepPrediction(position, x_free, n_shape, load_dofs, shape_kept, z0,
-                              z0 + float(shape_kept @ x_free[load_dofs]),
-                              float(n_shape @ self._elem_etg @ n_shape), q, self._elem_g, self._elem_btg)
+        return StepPrediction(x_free, points, ng, q)
 
-    def solve_penalty(self, prediction: StepPrediction, head_free: float, head_compliance: float,
-                      stiffness: float) -> float:
-        """Finish the step with the penalty contact solved implicitly against the pantograph head.
+    def _feasible(self, q: np.ndarray) -> bool:
+        """Whether every switching element stays in its loaded state at offsets ``q``."""
+        return q.size == 0 or bool(np.all(q >= -1e-12 * max(1.0, float(np.abs(q).max()))))
 
-        ``head_free``: head height (m, same datum as the wire) at t_{n+1} with no contact force,
-        ``head_compliance``: its drop per newton of contact force (m/N). Returns the force, N."""
+    def solve_penalty(self, prediction: StepPrediction, heads: Sequence[HeadStep]) -> np.ndarray:
+        """Finish the step with the penalty contacts solved implicitly against the pantograph
+        heads (one :class:`HeadStep` per contact point). Returns the contact forces, N."""
         p = prediction
+        self._check_count(heads, "heads")
         m = self.nonlinear.size
+        k = self.contacts
         w = self.w
-        btg = p.btg4 @ p.shape
         a_mat = self._lcp
-        a_mat[:m, m] = btg
-        a_mat[m, :m] = -btg
-        a_mat[m, m] = contact_flexibility(head_compliance, stiffness) / w + p.ng
-        q_c = -(head_free - p.wire_free) / w
+        q_c = np.empty(k)
+        for i, (point, head) in enumerate(zip(p.contacts, heads, strict=True)):
+            a_mat[:m, m + i] = point.btg
+            a_mat[m + i, :m] = -point.btg
+            q_c[i] = -(head.free_height - point.wire_free) / w
+        a_cc = a_mat[m:, m:]
+        a_cc[...] = p.ng
+        a_cc[np.diag_indices(k)] += [contact_flexibility(h.compliance, h.stiffness) / w for h in heads]
         if not self._active[:m].any():
-            # usual case: every element in its loaded state; try contact on, then contact off
-            force = max(0.0, -q_c / a_mat[m, m])
-            if m == 0 or np.all(p.q + btg * force >= -1e-12 * max(1.0, float(np.abs(p.q).max()))):
-                self._active[m] = force > 0.0
-                return self._complete(p, self._zero_m, force)
-        q = np.empty(m + 1)
+            # usual case: every element in its loaded state; solve the contacts alone, then check
+            if k == 1:
+                forces = np.array([max(0.0, -q_c[0] / a_cc[0, 0])])
+                act = forces > 0.0
+            else:
+                forces, act = solve_lcp(a_cc, q_c, self._active[m:])
+            q = p.q
+            for point, force in zip(p.contacts, forces, strict=True):
+                if force:
+                    q = q + point.btg * force
+            if self._feasible(q):
+                self._active[m:] = act
+                return self._complete(p, self._zero_m, forces)
+        q = np.empty(m + k)
         q[:m] = p.q
-        q[m] = q_c
+        q[m:] = q_c
         z, self._active = solve_lcp(a_mat, q, self._active)
-        return self._complete(p, z[:m], float(z[m]))
+        return self._complete(p, z[:m], z[m:].copy())
 
-    def affine_response(self, prediction: StepPrediction, force_guess: float) -> tuple[float, float]:
-        """The contact wire height at t_{n+1} as an affine function of the contact force there,
-        z = z0 + c·F, linearized at ``force_guess`` (the slack state the droppers take under that
-        force is kept). Returns (z0, c) in m and m/N; leaves the prediction untaken."""
+    def _element_offsets(self, p: StepPrediction, forces: Floats) -> np.ndarray:
+        q = p.q
+        for point, force in zip(p.contacts, forces, strict=True):
+            if force:
+                q = q + point.btg * float(force)
+        return q
+
+    def affine_response(self, prediction: StepPrediction, force_guess: Floats
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """The contact wire heights at t_{n+1} as an affine function of the contact forces there,
+        z = z0 + C·F, linearized at ``force_guess`` (the slack state the droppers take under those
+        forces is kept). Returns (z0, C) in m and m/N (C is c × c, symmetric); leaves the
+        prediction untaken."""
         p = prediction
+        self._check_count(force_guess, "forces")
         m = self.nonlinear.size
-        btg = p.btg4 @ p.shape
-        q = p.q + btg * force_guess
-        if not self._active[:m].any() and (m == 0 or q.min() >= -1e-12 * max(1.0, float(np.abs(q).max()))):
+        guess = np.asarray(force_guess, float)
+        q = self._element_offsets(p, guess)
+        if not self._active[:m].any() and self._feasible(q):
             compliance = self.w * p.ng                   # every element stays in its loaded state
             return p.wire_free, compliance
         z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         idx = np.flatnonzero(act)
-        slope = p.ng
-        height = p.wire_free + self.w * p.ng * force_guess
+        slope = p.ng.copy()
+        height = p.wire_free + self.w * (p.ng @ guess)
         if idx.size:
+            btg = np.stack([point.btg[idx] for point in p.contacts], axis=1)        # (|I|, c)
             sub = self._lcp.take(idx, axis=0).take(idx, axis=1)
-            slope += float(btg[idx] @ solve_linear(sub, btg[idx]))
-            height -= self.w * float(btg[idx] @ z[idx])
+            slope += btg.T @ solve_linear(sub, btg)
+            height -= self.w * (btg.T @ z[idx])
         compliance = self.w * slope
-        return height - compliance * force_guess, compliance
+        return height - compliance @ guess, compliance
 
-    def solve_force(self, prediction: StepPrediction, force: float) -> float:
-        """Finish the step with a given upward contact force at t_{n+1} (N)."""
+    def solve_force(self, prediction: StepPrediction, forces: Floats) -> np.ndarray:
+        """Finish the step with given upward contact forces at t_{n+1} (N, one per contact point;
+        that of a point off the line is not applied)."""
         p = prediction
+        self._check_count(forces, "forces")
         m = self.nonlinear.size
-        q = p.q + (p.btg4 @ p.shape) * force
-        z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
+        f = np.array(forces, float)
+        z, act = solve_lcp(self._lcp[:m, :m], self._element_offsets(p, f), self._active[:m])
         self._active[:m] = act
-        return self._complete(p, z, float(force))
+        return self._complete(p, z, f)
 
-    def _complete(self, p: StepPrediction, lam_nl: np.ndarray, force: float) -> float:
+    def _complete(self, p: StepPrediction, lam_nl: np.ndarray, forces: np.ndarray) -> np.ndarray:
         w = self.w
         x_new = p.x_free
         active = np.flatnonzero(lam_nl)
         if active.size:
             x_new -= w * (self._z[:, active] @ lam_nl[active])
-        if force:
-            x_new += (w * force) * (p.shape @ p.g4t)
+        for point, force in zip(p.contacts, forces, strict=True):
+            if force and point.load_dofs.size:
+                x_new += (w * force) * (point.shape @ point.g4t)
         if active.size or self.lam.any():
             lam = np.zeros(self.bl.n)
             lam[self.nonlinear] = lam_nl
         else:
             lam = self.lam
-        self._finish(x_new, lam, force, p.load_dofs, p.shape_kept * force)
-        self.contact_wire_height = p.wire_static + float(p.shape_kept @ x_new[p.load_dofs])
-        self.contact_wire_velocity = float(p.shape_kept @ self.v[p.load_dofs])
-        return force
+        if self.contacts == 1:
+            point = p.contacts[0]
+            load_dofs, load_values = point.load_dofs, point.shape_kept * forces[0]
+        else:
+            load_dofs = np.concatenate([c.load_dofs for c in p.contacts])
+            load_values = np.concatenate([c.shape_kept * f for c, f in zip(p.contacts, forces, strict=True)])
+        self._finish(x_new, lam, forces, load_dofs, load_values)
+        v = self.v
+        self.wire_heights = np.array([c.wire_static + float(c.shape_kept @ x_new[c.load_dofs]) for c in p.contacts])
+        self.wire_velocities = np.array([float(c.shape_kept @ v[c.load_dofs]) for c in p.contacts])
+        return forces

@@ -1,7 +1,7 @@
 """Monolithic solver: the catenary and the pantograph coupled directly in one process.
 
-Both are integrated with the same generalized-α scheme and step; within each step the contact force,
-the dropper slackening and the pantograph head are solved together, implicitly (see
+Both are integrated with the same generalized-α scheme and step; within each step the contact forces
+of every pantograph, the dropper slackening and the pantograph heads are solved together, implicitly (see
 :mod:`models.catenary.stepper`). The run starts from the coupled static equilibrium
 (:mod:`models.coupling.start`), so there is no start-up transient. This solver is the reference
 against which the FMU co-simulation is measured.
@@ -14,20 +14,25 @@ from typing import Any
 
 from models.catenary.model import CatenaryModel
 from models.catenary.reference import ReferenceStepper
-from models.catenary.stepper import CatenaryStepper, Stepper
+from models.catenary.stepper import CatenaryStepper, HeadStep, Stepper
 from models.coupling.record import CatenaryProbe, RunInfo, RunResult
 from models.coupling.start import PantographStatics, static_equilibrium
 from models.integrators import GeneralizedAlpha
+from models.interface import BaseMotion
 from models.pantograph.model import PantographModel, PantographStepper
 from models.presets import Preset
 from models.timegrid import on_line, step_count, whole_multiple
+from models.train import load_roof_motion
+
+NO_BASE_MOTION = BaseMotion(0.0, 0.0)
 
 Progress = Callable[[int, int], None]
 """progress(step, n_steps), called now and then."""
 
 
 class MonolithicSolver:
-    """Couple a :class:`CatenaryModel` and a :class:`PantographModel` for one preset.
+    """Couple a :class:`CatenaryModel` and the preset's pantographs (:class:`PantographModel`, one
+    per raised pantograph of ``preset.train``, leading first).
 
     ``reference=True`` uses the refactorizing :class:`ReferenceStepper` instead of the fast scheme;
     ``lumped_mass`` uses the catenary's HRZ-lumped mass (for comparisons with solvers that need it).
@@ -37,51 +42,79 @@ class MonolithicSolver:
         self.preset = preset
         sim = preset.simulation
         self.catenary = CatenaryModel(preset.catenary, sim.dropper_model, lumped_mass)
-        self.pantograph = PantographModel(preset.pantograph)
+        self.pantographs = tuple(PantographModel(p) for p in preset.pantographs)
         self.scheme = GeneralizedAlpha.from_rho_inf(sim.rho_inf)
         self.dt = sim.time_step
         stepper = ReferenceStepper if reference else CatenaryStepper
-        self.cat_step: Stepper[Any] = stepper(self.catenary, self.dt, self.scheme)
-        self.pan_step = PantographStepper(self.pantograph, self.dt, self.scheme)
-        self.statics = PantographStatics.of(self.pantograph, sim.speed_kmh)
+        count = len(self.pantographs)
+        self.cat_step: Stepper[Any] = stepper(self.catenary, self.dt, self.scheme, count)
+        self.pan_steps = tuple(PantographStepper(m, self.dt, self.scheme) for m in self.pantographs)
+        self.roof = (load_roof_motion(preset.train.roof_motion, count) if preset.train.roof_motion is not None
+                     else None)
+        self.statics = tuple(PantographStatics.of(m, sim.speed_kmh, *self._base(0.0, i))
+                             for i, m in enumerate(self.pantographs))
         self.n_steps = step_count(preset.duration, self.dt)
         out = sim.output_step
         self.output_every = 1 if out is None else whole_multiple("simulation.output_step", out, self.dt)
 
+    @property
+    def pantograph(self) -> PantographModel:
+        """The leading pantograph's model."""
+        return self.pantographs[0]
+
+    @property
+    def pan_step(self) -> PantographStepper:
+        """The leading pantograph's stepper."""
+        return self.pan_steps[0]
+
+    def _base(self, t: float, index: int) -> BaseMotion:
+        return NO_BASE_MOTION if self.roof is None else self.roof.base(t, index)
+
     def start(self) -> None:
-        """Put both models in their coupled static equilibrium at the start position."""
-        x0 = self.preset.simulation.start_position
-        x, lam, force = static_equilibrium(self.catenary, x0, self.statics.head)
-        self.cat_step.set_static_state(x, lam, force, x0)
-        self.statics.start(self.pan_step, force)
+        """Put the catenary and the pantographs in their coupled static equilibrium at the start."""
+        positions = self.preset.start_positions()
+        x, lam, forces = static_equilibrium(self.catenary, positions, [s.head for s in self.statics])
+        self.cat_step.set_static_state(x, lam, forces, positions)
+        for statics, step, force in zip(self.statics, self.pan_steps, forces, strict=True):
+            statics.start(step, float(force))
 
     def run(self, *, progress: Progress | None = None, observe: Callable[[int], None] | None = None) -> RunResult:
         """Run the whole simulation; ``progress(step, n_steps)`` is called now and then,
         ``observe(step)`` after the start (step 0) and at every recorded step (to read the
         steppers' state, e.g. the pantograph's mass displacements ``pan_step.q``)."""
         sim = self.preset.simulation
-        cs, ps = self.cat_step, self.pan_step
-        k_n = self.preset.pantograph.contact_stiffness
+        cs, steps = self.cat_step, self.pan_steps
+        count = len(steps)
         n_out = self.n_steps // self.output_every + 1
-        probe = CatenaryProbe(self.catenary, capacity=n_out, head_height=True)
+        probe = CatenaryProbe(self.catenary, capacity=n_out, contacts=count, head_height=True)
 
         wall0 = time.perf_counter()
         self.start()
-        x0, v = sim.start_position, sim.speed
+        starts, v = self.preset.start_positions(), sim.speed
         length = self.catenary.length
-        probe.record(cs, 0.0, x0, ps.q[0])
+        probe.record(cs, 0.0, starts, [s.q[0] for s in steps])
         if observe:
             observe(0)
-        load = self.statics.load                      # constant speed, no roof motion
+        loads = [s.load for s in self.statics]           # constant speed: changed only by roof motion
+        stiffness = [m.params.contact_stiffness for m in self.pantographs]
+        uplift = [m.uplift(sim.speed_kmh) for m in self.pantographs]
         report_every = max(1, self.n_steps // 100)
         for n in range(self.n_steps):
             t1 = (n + 1) * self.dt
-            xp = on_line(x0 + v * t1, length)
-            head_free = ps.predict(load)
-            force = cs.solve_penalty(cs.predict(xp), head_free, ps.compliance, k_n)
-            ps.finish(force)
+            positions = [on_line(x0 + v * t1, length) for x0 in starts]
+            if self.roof is not None:
+                # as the co-simulation's pantograph takes it: the motion at t_n, its velocity held
+                for i in range(count):
+                    base = self._base(n * self.dt, i)
+                    loads[i] = self.pantographs[i].load(uplift[i], base.base_displacement
+                                                        + base.base_velocity * self.dt, base.base_velocity)
+            heads = [HeadStep(s.predict(load), s.compliance, k) for s, load, k in zip(steps, loads, stiffness,
+                                                                                          strict=True)]
+            forces = cs.solve_penalty(cs.predict(positions), heads)
+            for s, force in zip(steps, forces, strict=True):
+                s.finish(float(force))
             if (n + 1) % self.output_every == 0:
-                probe.record(cs, t1, xp, ps.q[0])
+                probe.record(cs, t1, positions, [s.q[0] for s in steps])
             if observe:
                 observe(n + 1)
             if progress and (n + 1) % report_every == 0:

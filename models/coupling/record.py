@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from models.catenary.model import DROPPER, SUPPORT, CatenaryModel
-from models.catenary.stepper import Stepper
+from models.catenary.stepper import Floats, Stepper
 from models.presets import Preset
 
 
@@ -71,32 +71,33 @@ class LineLayout:
 
 
 class CatenaryProbe:
-    """Records the catenary's side of a step: time (s), pantograph position (m), contact force (N),
-    contact wire height at the pantograph (m above its support height), the slack-dropper count,
+    """Records the catenary's side of a step: time (s), each pantograph's position (m), contact
+    force (N) and contact wire height there (m above its support height), the slack-dropper count,
     every dropper's tension (N), the contact wire's rise at every interior registration point (m)
-    and every messenger support's load (N)."""
+    and every messenger support's load (N). The per-pantograph fields have one column per
+    pantograph (``contacts``), leading first."""
 
-    def __init__(self, model: CatenaryModel, capacity: int = 1024, *, head_height: bool = False):
-        """``head_height``: also record the pantograph head height (m, a last column given to
-        :meth:`record`), as the monolithic solver does."""
+    def __init__(self, model: CatenaryModel, capacity: int = 1024, *, contacts: int = 1, head_height: bool = False):
+        """``head_height``: also record the pantograph head heights (m, given to :meth:`record`),
+        as the monolithic solver does."""
         bl = model.bilinear
         self.droppers = np.flatnonzero(bl.kind == DROPPER)
         self.supports = np.flatnonzero(bl.kind == SUPPORT)
         self.registration = model.registration_dofs()
         self.layout = LineLayout.of(model)
-        nd, ns = self.droppers.size, self.supports.size
-        self.dtype = np.dtype([("time", "f8"), ("position", "f8"), ("contact_force", "f8"), ("wire_height", "f8"),
-                               ("slack_droppers", "i4"), ("dropper_force", "f8", (nd,)),
+        nd, ns, k = self.droppers.size, self.supports.size, contacts
+        self.dtype = np.dtype([("time", "f8"), ("position", "f8", (k,)), ("contact_force", "f8", (k,)),
+                               ("wire_height", "f8", (k,)), ("slack_droppers", "i4"), ("dropper_force", "f8", (nd,)),
                                ("support_uplift", "f8", (ns,)), ("support_force", "f8", (ns,))]
-                              + ([("head_height", "f8")] if head_height else []))
+                              + ([("head_height", "f8", (k,))] if head_height else []))
         self.recorder = Recorder(self.dtype, capacity)
 
     def slack_droppers(self, stepper: Stepper[Any]) -> int:
         return int(np.count_nonzero(stepper.lam[self.droppers] > 0))
 
-    def record(self, stepper: Stepper[Any], time: float, position: float, *extra: float) -> None:
+    def record(self, stepper: Stepper[Any], time: float, positions: Floats, *extra: Floats) -> None:
         forces = stepper.element_forces()
-        self.recorder.append((time, position, stepper.contact_force, stepper.contact_wire_height,
+        self.recorder.append((time, positions, stepper.contact_forces, stepper.wire_heights,
                               self.slack_droppers(stepper), forces[self.droppers],
                               stepper.x[self.registration], forces[self.supports], *extra))
 
@@ -137,20 +138,22 @@ class RunResult:
     """Time series of one run, sampled at ``time`` (s), and what describes them; the same fields
     and shapes whichever solver produced them.
 
-    position: pantograph position (m); contact_force (N); head_height and wire_height: pantograph head
-    and contact wire at the contact point, m above the contact wire's support height;
-    dropper_force: (nt, nd) tension of every dropper, N; support_uplift: (nt, ns) contact wire rise at
-    every interior registration point from its static position, m; support_force: (nt, ns) messenger
-    support loads, N; slack_droppers: number of slack droppers; layout: where the droppers and
-    supports are; wall_time: the run's wall time, s.
+    positions: (nt, p) each pantograph's position (m, leading first; a trailing one before the line
+    is at a negative position); contact_forces (N); head_heights and wire_heights: pantograph head
+    and contact wire at each contact point, m above the contact wire's support height (the
+    properties ``position``, ``contact_force``, ``head_height`` and ``wire_height`` are the leading
+    pantograph's); dropper_force: (nt, nd) tension of every dropper, N; support_uplift: (nt, ns)
+    contact wire rise at every interior registration point from its static position, m;
+    support_force: (nt, ns) messenger support loads, N; slack_droppers: number of slack droppers;
+    layout: where the droppers and supports are; wall_time: the run's wall time, s.
     """
 
     preset: Preset
     time: np.ndarray
-    position: np.ndarray
-    contact_force: np.ndarray
-    head_height: np.ndarray
-    wire_height: np.ndarray
+    positions: np.ndarray
+    contact_forces: np.ndarray
+    head_heights: np.ndarray
+    wire_heights: np.ndarray
     dropper_force: np.ndarray
     support_uplift: np.ndarray
     support_force: np.ndarray
@@ -162,19 +165,47 @@ class RunResult:
     @classmethod
     def assemble(cls, preset: Preset, *, head_height: np.ndarray, catenary_rows: np.ndarray, layout: LineLayout,
                  info: RunInfo, wall_time: float, exchanged: dict[str, np.ndarray] | None = None) -> RunResult:
-        """The result from the catenary's rows and the head heights at the same times; ``exchanged``
-        replaces the rows' time, position, contact force and wire height (a co-simulation takes
-        them from its communication points)."""
+        """The result from the catenary's rows and the head heights at the same times ((nt, p)
+        arrays, one column per pantograph); ``exchanged`` replaces the rows' time, positions,
+        contact forces and wire heights (a co-simulation takes them from its communication points)."""
         rows = catenary_rows
         ex = exchanged or {}
+        count = preset.train.pantographs
 
         def col(name: str) -> np.ndarray:
             return np.array(ex[name] if name in ex else rows[name])
-        return cls(preset=preset, time=col("time"), position=col("position"), contact_force=col("contact_force"),
-                   head_height=np.asarray(head_height, float), wire_height=col("wire_height"),
+
+        def per_pantograph(values: np.ndarray) -> np.ndarray:
+            out = np.array(values, float)
+            return out.reshape(out.shape[0], count)
+        return cls(preset=preset, time=col("time"), positions=per_pantograph(col("position")),
+                   contact_forces=per_pantograph(col("contact_force")), head_heights=per_pantograph(head_height),
+                   wire_heights=per_pantograph(col("wire_height")),
                    dropper_force=np.array(rows["dropper_force"]), support_uplift=np.array(rows["support_uplift"]),
                    support_force=np.array(rows["support_force"]), slack_droppers=np.array(rows["slack_droppers"]),
                    layout=layout, info=info, wall_time=wall_time)
+
+    @property
+    def position(self) -> np.ndarray:
+        """The leading pantograph's position, m."""
+        return self.positions[:, 0]
+
+    @property
+    def contact_force(self) -> np.ndarray:
+        """The leading pantograph's contact force, N."""
+        return self.contact_forces[:, 0]
+
+    @property
+    def head_height(self) -> np.ndarray:
+        return self.head_heights[:, 0]
+
+    @property
+    def wire_height(self) -> np.ndarray:
+        return self.wire_heights[:, 0]
+
+    @property
+    def n_pantographs(self) -> int:
+        return int(self.positions.shape[1])
 
     @property
     def dropper_model(self) -> str:
@@ -185,10 +216,15 @@ class RunResult:
         return float(self.time[-1] - self.time[0])
 
     def series(self) -> dict[str, np.ndarray]:
-        """Every series by its name in timeseries.npz (dropper spans and indices 1-based)."""
+        """Every series by its name in timeseries.npz (dropper spans and indices 1-based): the
+        leading pantograph's under the single-pantograph names, every pantograph's as (nt, p)
+        arrays (``positions``, ``contact_forces``, ``head_heights``, ``wire_heights``) with their
+        ``pantograph_offset`` (m behind the leading one)."""
         lay = self.layout
         return dict(time=self.time, position=self.position, contact_force=self.contact_force,
                     head_height=self.head_height, wire_height=self.wire_height,
+                    positions=self.positions, contact_forces=self.contact_forces, head_heights=self.head_heights,
+                    wire_heights=self.wire_heights, pantograph_offset=np.array(self.preset.offsets),
                     dropper_force=self.dropper_force, dropper_x=lay.dropper_x,
                     dropper_span=lay.dropper_span + 1, dropper_index=lay.dropper_index + 1,
                     dropper_static_force=lay.dropper_static_force, support_x=lay.support_x,

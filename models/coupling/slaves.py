@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,7 @@ from models.contact import implicit_contact_force
 from models.coupling.record import CatenaryProbe
 from models.coupling.start import PantographStatics, StaticHead, static_equilibrium
 from models.integrators import GeneralizedAlpha
-from models.interface import BaseMotion, CatenaryInputs, HeadSignals, PantographInputs, WireSignals
+from models.interface import BaseMotion, CatenaryInputs, HeadSignals, PantographInputs, WireSignals, port_name
 from models.pantograph.model import PantographModel, PantographStepper
 from models.pantograph.params import PantographParams
 from models.params import ParameterError
@@ -57,94 +58,145 @@ def _substeps(step: float, dt: float) -> int:
 
 
 class CatenarySlave:
-    """The catenary as a co-simulation slave.
+    """The catenary as a co-simulation slave, with one contact port per pantograph of the preset's
+    train (``train.pantographs``; port 1 is the leading pantograph).
 
-    Inputs per step (:class:`~models.interface.CatenaryInputs`): pantograph position (m) and speed
-    along the line (m/s) at the start of the step, upward contact force (N, held over the step).
-    Outputs at the communication point (:class:`~models.interface.WireSignals`): contact wire height
-    and vertical velocity at the pantograph, the affine model of the next step's height; and
-    monitors: the slack-dropper count, the uplift at the nearest registration point and the forces
-    of the droppers of one monitored span. Every internal step is recorded for :meth:`write_fields`.
+    Inputs per step, one :class:`~models.interface.CatenaryInputs` per port: pantograph position
+    (m) and speed along the line (m/s) at the start of the step, upward contact force (N, held over
+    the step). Outputs at the communication point, one :class:`~models.interface.WireSignals` per
+    port: contact wire height and vertical velocity at the pantograph, the affine model of the next
+    step's height; and monitors: the slack-dropper count, the uplift at the support nearest the
+    leading pantograph and the forces of the droppers of one monitored span. Every internal step is
+    recorded for :meth:`write_fields`.
+
+    Several ports: the next-step heights are affine in all the contact forces, z = z0 + C·F with a
+    symmetric C; port i publishes its own compliance C_ii and the predicted height z0_i with the
+    other ports' terms taken at their last forces, Σ_{j≠i} C_ij·F_j. C_ij is at round-off for
+    pantographs 10 m or more apart (``max_cross_compliance`` records the largest C_ij/√(C_ii·C_jj)
+    met), so each pantograph solving its own contact reproduces the coupled step; closer, the
+    cross terms lag by one step.
     """
 
     def __init__(self, preset: Preset, *, monitor_span: int = 3):
         self.preset = preset
         sim = preset.simulation
         self.dt = sim.time_step
+        self.contacts = preset.train.pantographs
         self.model = CatenaryModel(preset.catenary, sim.dropper_model)
-        self.stepper = CatenaryStepper(self.model, self.dt, GeneralizedAlpha.from_rho_inf(sim.rho_inf))
+        self.stepper = CatenaryStepper(self.model, self.dt, GeneralizedAlpha.from_rho_inf(sim.rho_inf), self.contacts)
         line = preset.catenary.line
         if not 1 <= monitor_span <= line.n_spans:
             raise SlaveError(f"monitor_span = {monitor_span}: must lie in [1, {line.n_spans}]")
-        self.probe = CatenaryProbe(self.model)
+        self.probe = CatenaryProbe(self.model, contacts=self.contacts)
         st = self.model.stations
         self.monitored = np.flatnonzero(st.dropper_span == monitor_span - 1)
         self._reg_x = self.probe.layout.support_x
         self.step_index = 0
-        self.position = sim.start_position
+        self.positions = np.array(preset.start_positions())
         self.speed = sim.speed
-        self.force = 0.0
+        self.forces = np.zeros(self.contacts)
         #: the prediction of the next internal step made at the last communication point
         self._next: StepPrediction | None = None
-        self.predicted_height = 0.0
-        self.wire_compliance = 0.0
+        self.predicted_heights = np.zeros(self.contacts)
+        self.wire_compliances = np.zeros(self.contacts)
+        self.max_cross_compliance = 0.0
 
     # ---- life cycle -----------------------------------------------------------------------------
-    def initialize(self, *, position: float, speed: float, head: StaticHead | None) -> float:
-        """Start at rest in static equilibrium at ``position``: pressed by the pantograph ``head``,
-        or unloaded (None). Returns the static contact force (N)."""
-        self._check_position(position)
-        self.position, self.speed = float(position), float(speed)
-        x, lam, force = static_equilibrium(self.model, self.position, head)
-        self.stepper.set_static_state(x, lam, force, self.position)
-        self.force = force
+    def initialize(self, *, positions: Sequence[float], speed: float, heads: Sequence[StaticHead | None] | None
+                   ) -> np.ndarray:
+        """Start at rest in static equilibrium with the pantographs at ``positions`` (one per port):
+        pressed by the pantograph ``heads`` (one per port, None for a port that does not press),
+        or unloaded (None). Returns the static contact forces (N)."""
+        if len(positions) != self.contacts:
+            raise SlaveError(f"{len(positions)} positions given for {self.contacts} contact ports")
+        for i, position in enumerate(positions):
+            self._check_position(i, position)
+        self.positions, self.speed = np.array(positions, float), float(speed)
+        heads = [None] * self.contacts if heads is None else list(heads)
+        if len(heads) != self.contacts:
+            raise SlaveError(f"{len(heads)} pantograph heads given for {self.contacts} contact ports")
+        x, lam, forces = static_equilibrium(self.model, list(self.positions), heads)
+        self.stepper.set_static_state(x, lam, forces, list(self.positions))
+        self.forces = np.array(forces, float)
         self.step_index = 0
         self.probe.recorder.truncate(0)
-        self.probe.record(self.stepper, 0.0, self.position)
+        self.probe.record(self.stepper, 0.0, self.positions)
         self._prepare()
-        return force
+        return self.forces.copy()
 
-    def _check_position(self, position: float) -> None:
-        if not math.isfinite(position) or not 0.0 <= position <= self.model.length:
-            raise SlaveError(f"position = {position!r} m: outside the line [0, {self.model.length}] m")
+    @property
+    def position(self) -> float:
+        """The leading pantograph's position, m."""
+        return float(self.positions[0])
+
+    @property
+    def force(self) -> float:
+        """The leading pantograph's contact force, N."""
+        return float(self.forces[0])
+
+    def _check_position(self, port: int, position: float) -> None:
+        """Port 1 (the leading pantograph) must be on the line; a trailing one may still be before it."""
+        low = 0.0 if port == 0 else -math.inf
+        if not math.isfinite(position) or not low <= position <= self.model.length:
+            where = f"[0, {self.model.length}]" if port == 0 else f"up to {self.model.length}"
+            raise SlaveError(f"{port_name('position', port)} = {position!r} m: outside the line {where} m")
 
     def _prepare(self) -> None:
-        """Predict the next internal step (position advanced by one internal step)."""
-        nxt = on_line(self.position + self.speed * self.dt, self.model.length)
-        if not 0.0 <= nxt <= self.model.length:
-            self.predicted_height = self.wire_height + self.wire_velocity * self.dt      # extrapolated
-            self.wire_compliance, self._next = 0.0, None
-            return
-        self._next = self.stepper.predict(nxt)
-        self.predicted_height, self.wire_compliance = self.stepper.affine_response(self._next, self.force)
-
-    def do_step(self, step: float, inputs: CatenaryInputs) -> None:
-        """Advance by ``step`` (a whole number of internal steps)."""
-        k = _substeps(step, self.dt)
-        position, speed, contact_force = inputs.position, inputs.speed, inputs.contact_force
-        if not math.isfinite(contact_force) or not math.isfinite(speed):
-            raise SlaveError(f"contact_force = {contact_force!r} N, speed = {speed!r} m/s: must be finite")
-        if not 0.0 <= contact_force <= MAX_CONTACT_FORCE:
-            raise SlaveError(f"contact_force = {contact_force!r} N: an upward force of at most "
-                             f"{MAX_CONTACT_FORCE:g} N is expected")
+        """Predict the next internal step (positions advanced by one internal step)."""
         length = self.model.length
-        position = on_line(position, length)
-        self._check_position(position)
-        if abs(position - self.position) > POSITION_TOLERANCE:
-            raise SlaveError(f"position = {position!r} m: the catenary is at {self.position!r} m (it starts at the "
-                             "preset's simulation.start_position; the position input must follow on from it)")
-        end = on_line(position + speed * step, length)
-        self._check_position(end)
+        nxt = [on_line(p + self.speed * self.dt, length) for p in self.positions]
+        self._next = self.stepper.predict(nxt)
+        z0, c = self.stepper.affine_response(self._next, self.forces)
+        self.wire_compliances = np.diag(c).copy()
+        if self.contacts == 1:
+            self.predicted_heights = z0
+            return
+        cross = c - np.diag(self.wire_compliances)
+        self.predicted_heights = z0 + cross @ self.forces
+        scale = np.sqrt(np.outer(self.wire_compliances, self.wire_compliances))
+        ratio = np.abs(cross)[scale > 0] / scale[scale > 0]
+        if ratio.size:
+            self.max_cross_compliance = max(self.max_cross_compliance, float(ratio.max()))
+
+    def do_step(self, step: float, inputs: Sequence[CatenaryInputs]) -> None:
+        """Advance by ``step`` (a whole number of internal steps); ``inputs``: one record per port."""
+        k = _substeps(step, self.dt)
+        if len(inputs) != self.contacts:
+            raise SlaveError(f"{len(inputs)} port inputs given for {self.contacts} contact ports")
+        speed = inputs[0].speed
+        if not math.isfinite(speed):
+            raise SlaveError(f"speed = {speed!r} m/s: must be finite")
+        length = self.model.length
+        starts = np.empty(self.contacts)
+        forces = np.empty(self.contacts)
+        for i, port in enumerate(inputs):
+            force = port.contact_force
+            name = port_name("contact_force", i)
+            if not math.isfinite(force):
+                raise SlaveError(f"{name} = {force!r} N: must be finite")
+            if not 0.0 <= force <= MAX_CONTACT_FORCE:
+                raise SlaveError(f"{name} = {force!r} N: an upward force of at most {MAX_CONTACT_FORCE:g} N "
+                                 "is expected")
+            position = on_line(port.position, length)
+            self._check_position(i, position)
+            if abs(position - self.positions[i]) > POSITION_TOLERANCE:
+                raise SlaveError(f"{port_name('position', i)} = {position!r} m: the catenary has it at "
+                                 f"{self.positions[i]!r} m (the pantographs start at the preset's "
+                                 "simulation.start_position less their train offsets; the position inputs must "
+                                 "follow on from there)")
+            self._check_position(i, on_line(position + speed * step, length))
+            starts[i], forces[i] = position, force
         for j in range(k):
-            xp = on_line(position + speed * (j + 1) * self.dt, length)
+            xp = [on_line(p + speed * (j + 1) * self.dt, length) for p in starts]
             prediction = self._next
-            if prediction is None or abs(prediction.position - xp) > 1e-9:
+            if prediction is None or any(abs(a - b) > 1e-9 for a, b in zip(prediction.positions, xp, strict=True)):
                 prediction = self.stepper.predict(xp)   # else the prediction of _prepare() is this step's
             self._next = None
-            self.stepper.solve_force(prediction, float(contact_force))
+            self.stepper.solve_force(prediction, forces)
             self.step_index += 1
             self.probe.record(self.stepper, self.step_index * self.dt, xp)
-        self.position, self.speed, self.force = end, float(speed), float(contact_force)
+        self.positions = np.array([on_line(p + speed * step, length) for p in starts])
+        self.speed, self.forces = float(speed), forces
         self._prepare()
 
     # ---- outputs --------------------------------------------------------------------------------
@@ -152,17 +204,21 @@ class CatenarySlave:
     def time(self) -> float:
         return self.step_index * self.dt
 
-    def outputs(self) -> WireSignals:
-        return WireSignals(self.wire_height, self.wire_velocity, self.predicted_height, self.wire_compliance)
+    def outputs(self) -> tuple[WireSignals, ...]:
+        """One record per port."""
+        st = self.stepper
+        return tuple(WireSignals(float(st.wire_heights[i]), float(st.wire_velocities[i]),
+                                 float(self.predicted_heights[i]), float(self.wire_compliances[i]))
+                     for i in range(self.contacts))
 
     @property
     def wire_height(self) -> float:
-        """Contact wire height at the pantograph (m above its support height) at the current time."""
-        return self.stepper.contact_wire_height
+        """Contact wire height at the leading pantograph (m above its support height) at the current time."""
+        return float(self.stepper.wire_heights[0])
 
     @property
     def wire_velocity(self) -> float:
-        return self.stepper.contact_wire_velocity
+        return float(self.stepper.wire_velocities[0])
 
     @property
     def slack_droppers(self) -> int:
@@ -181,9 +237,9 @@ class CatenarySlave:
     # ---- state ----------------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         return {"stepper": self.stepper.get_state(), "step_index": self.step_index,
-                "position": self.position, "speed": self.speed, "force": self.force,
-                "n_fields": len(self.probe.recorder),
-                "predicted_height": self.predicted_height, "wire_compliance": self.wire_compliance}
+                "positions": self.positions.copy(), "speed": self.speed, "forces": self.forces.copy(),
+                "n_fields": len(self.probe.recorder), "predicted_heights": self.predicted_heights.copy(),
+                "wire_compliances": self.wire_compliances.copy()}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore a state saved by this instance. The recorded fields of earlier steps live in the
@@ -193,9 +249,11 @@ class CatenarySlave:
                              f"only {len(self.probe.recorder)} steps")
         self.stepper.restore(state["stepper"])
         self.step_index = state["step_index"]
-        self.position, self.speed, self.force = state["position"], state["speed"], state["force"]
+        self.positions, self.speed = state["positions"].copy(), state["speed"]
+        self.forces = state["forces"].copy()
         self.probe.recorder.truncate(state["n_fields"])
-        self.predicted_height, self.wire_compliance = state["predicted_height"], state["wire_compliance"]
+        self.predicted_heights = state["predicted_heights"].copy()
+        self.wire_compliances = state["wire_compliances"].copy()
         self._next = None            # the prediction belongs to another state
 
     def write_fields(self, folder: str | Path) -> Path:

@@ -9,6 +9,7 @@ in static equilibrium against the wire height the catenary settled at, which giv
 """
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,15 +74,27 @@ def static_head(model: PantographModel, speed_kmh: float) -> StaticHead:
     return PantographStatics.of(model, speed_kmh).head
 
 
-def static_equilibrium(model: CatenaryModel, position: float, head: StaticHead | None
-                       ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Static equilibrium of the catenary pressed by ``head`` at ``position`` (m), or unloaded.
+def static_equilibrium(model: CatenaryModel, positions: Sequence[float], heads: Sequence[StaticHead | None]
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Static equilibrium of the catenary pressed by ``heads`` at ``positions`` (m; one head per
+    pantograph, leading first; None: that pantograph does not press). A position off the line (a
+    trailing pantograph not yet on it) meets the rigid wire of the line's end and loads nothing.
 
-    Returns (x, λ, F): displacements from the unloaded static shape, element corrections, force."""
-    if not 0.0 <= position <= model.length:
-        raise ParameterError("start position", position, f"outside the line [0, {model.length}] m")
-    if head is None:
-        return np.zeros(model.n_dof), np.zeros(model.bilinear.n), 0.0
+    Returns (x, λ, forces): displacements from the unloaded static shape, element corrections,
+    contact forces."""
+    if len(positions) != len(heads):
+        raise ValueError(f"{len(positions)} positions for {len(heads)} heads")
+    for position in positions[:1]:
+        if not 0.0 <= position <= model.length:
+            raise ParameterError("start position", position, f"outside the line [0, {model.length}] m")
+    if all(head is None for head in heads):
+        return np.zeros(model.n_dof), np.zeros(model.bilinear.n), np.zeros(len(heads))
     bl = model.bilinear
+    laws = [penalty_law(h.free_height, h.compliance, h.contact_stiffness) if h is not None else _no_contact
+            for h in heads]
     return newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
-                            1.0, position, penalty_law(head.free_height, head.compliance, head.contact_stiffness))
+                            1.0, list(zip(positions, laws, strict=True)))
+
+
+def _no_contact(z_wire: float) -> tuple[float, float]:
+    return 0.0, 0.0

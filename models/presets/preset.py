@@ -21,6 +21,7 @@ from models.params import (
     to_mapping,
 )
 from models.timegrid import step_count, whole_multiple
+from models.train import TrainParams
 
 _PACKAGE = "models.presets"      # where the *.toml files are
 #: share of the contact wire's wave speed above which a run is warned about
@@ -75,6 +76,8 @@ class Preset:
     pantograph: PantographParams
     simulation: SimulationParams
     preset: PresetInfo = PresetInfo()
+    #: the pantographs raised under the line (one by default)
+    train: TrainParams = TrainParams()
     assumed: dict[str, str] = field(default_factory=dict)
     #: values computed from another source's figure, by dotted name, with how (e.g. the dropper EA
     #: of ``seed-350`` from the paper's k_id)
@@ -100,6 +103,21 @@ class Preset:
     @property
     def name(self) -> str:
         return self.preset.name
+
+    @property
+    def pantographs(self) -> tuple[PantographParams, ...]:
+        """Every raised pantograph's parameters, the leading one first."""
+        return tuple(self.train.pantograph(i, self.pantograph) for i in range(self.train.pantographs))
+
+    @property
+    def offsets(self) -> tuple[float, ...]:
+        """Each pantograph's distance behind the leading one, m (0 first)."""
+        return self.train.offsets
+
+    def start_positions(self) -> tuple[float, ...]:
+        """Each pantograph's position at time 0, m (a trailing one may be before the line, < 0)."""
+        x0 = self.simulation.start_position
+        return tuple(x0 - d for d in self.offsets)
 
     @property
     def duration(self) -> float:
@@ -285,6 +303,8 @@ def _dump_value(value: Any) -> str:
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_dump_value(v) for v in value) + "]"
+    if isinstance(value, dict):                  # an inline table (e.g. a trailing pantograph)
+        return "{" + ", ".join(f"{k} = {_dump_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} to TOML")
 
 

@@ -23,14 +23,15 @@ def test_fast_stepper_without_switching_elements_equals_the_linear_integrator():
     linear.set_state(x0, np.zeros(model.n_dof))
     n_el = model.bilinear.n
     fast.restore({"x": linear.x, "v": linear.v, "a": linear.a, "lam": np.zeros(n_el),
-                  "load_dofs": np.zeros(0, dtype=np.int64), "load_values": np.zeros(0), "contact_force": 0.0,
-                  "contact_wire_height": 0.0, "contact_wire_velocity": 0.0, "active": np.zeros(1, dtype=bool)})
+                  "load_dofs": np.zeros(0, dtype=np.int64), "load_values": np.zeros(0),
+                  "contact_forces": np.zeros(1), "wire_heights": np.zeros(1), "wire_velocities": np.zeros(1),
+                  "active": np.zeros(1, dtype=bool)})
     position = 0.5 * model.length
     worst = 0.0
     for _ in range(300):
         linear.step()
-        fast.solve_force(fast.predict(position), 0.0)
+        fast.solve_force(fast.predict([position]), [0.0])
         worst = max(worst, float(np.abs(fast.x - linear.x).max() / np.abs(linear.x).max()))
     assert worst < 1e-12
     assert np.abs(linear.x - x0).max() > 1e-4                          # the wires did move
-    assert isinstance(fast.predict(position), StepPrediction)          # the two-phase protocol's record
+    assert isinstance(fast.predict([position]), StepPrediction)          # the two-phase protocol's record

@@ -63,7 +63,7 @@ def test_catenary_fmu_settles_on_the_static_solution(fmus, tmp_path):
     model = CatenaryModel(preset.catenary)
     bl = model.bilinear
     x, lam, _ = newton_piecewise(model, model.K, np.zeros(model.n_dof), bl.stiffness, bl.static_force.copy(),
-                                 1.0, position, lambda z: (force, 0.0))
+                                 1.0, [(position, lambda z: (force, 0.0))])
     expected = model.static_height(position)[0] + model.wire_displacement(x, position)[0]
     assert np.count_nonzero(lam) > 0          # the force is large enough to slacken droppers
     assert height == pytest.approx(expected, abs=2e-5)
@@ -123,19 +123,19 @@ def test_fmu_state_restore_replays_bit_identically(fmus, tmp_path):
     h = preset.simulation.time_step
     with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
         cat_par, pan_par = fmu_parameters(preset, str(path))
-        cat, pan = FmuCatenary(c, cat_par), FmuPantograph(p, pan_par)
+        cat, pan = FmuCatenary(c, cat_par), FmuPantograph(p, pan_par[0])
         vehicle = Vehicle(70.0, preset.simulation.speed)
         base = BaseMotion(0.0, 0.0)
-        cat.initialize(70.0, vehicle.speed)
-        pan.initialize(PantographInputs.of(cat.outputs(), base, vehicle.speed))
+        cat.initialize([70.0], vehicle.speed)
+        pan.initialize(PantographInputs.of(cat.outputs()[0], base, vehicle.speed))
 
         def advance(n0, count):
             out = []
             for n in range(n0, n0 + count):
-                pan.step(n * h, h, PantographInputs.of(cat.outputs(), base, vehicle.speed))
+                pan.step(n * h, h, PantographInputs.of(cat.outputs()[0], base, vehicle.speed))
                 f = pan.outputs().contact_force
-                cat.step(n * h, h, CatenaryInputs(vehicle.position(n * h), vehicle.speed, f))
-                out.append((f, *cat.outputs(), *c.get_reals(["dropper_force_3"])))
+                cat.step(n * h, h, [CatenaryInputs(vehicle.position(n * h), vehicle.speed, f)])
+                out.append((f, *cat.outputs()[0], *c.get_reals(["dropper_force_3"])))
             return out
 
         advance(0, 100)
@@ -160,9 +160,9 @@ def test_two_instances_of_each_fmu_in_one_process(fmus, tmp_path):
             path = _preset_file(tmp_path, preset, f"p{i}.toml")
             cat_par, pan_par = fmu_parameters(preset, str(path))
             cat = FmuCatenary(instances[2 * i], cat_par)
-            pan = FmuPantograph(instances[2 * i + 1], pan_par)
+            pan = FmuPantograph(instances[2 * i + 1], pan_par[0])
             sim = preset.simulation
-            res = cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+            res = cosimulate(cat, [pan], Vehicle(sim.start_position, sim.speed), duration=preset.duration,
                              options=CouplingOptions().for_time_step(sim.time_step))
             results.append(res.contact_force)
     finally:
@@ -261,7 +261,7 @@ def test_cosimulation_default_exchange_matches_monolithic(fmus, tmp_path, coupli
     sim = preset.simulation
     with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
         cat_par, pan_par = fmu_parameters(preset, str(path))
-        res = cosimulate(FmuCatenary(c, cat_par), FmuPantograph(p, pan_par),
+        res = cosimulate(FmuCatenary(c, cat_par), [FmuPantograph(p, pan_par[0])],
                          Vehicle(sim.start_position, sim.speed), duration=preset.duration,
                          options=CouplingOptions(coupling=coupling).for_time_step(sim.time_step))
     mono = MonolithicSolver(preset).run().contact_force

@@ -312,7 +312,7 @@ def _script(fmus, folder, preset, preset_path, duration):
     cat_par, pan_par = fmu_parameters(preset, str(preset_path))
     sim = preset.simulation
     units = {"catenary": ("PantocatCatenary", {**cat_par, "position": sim.start_position, "speed": sim.speed}),
-             "pantograph": ("PantocatPantograph", {**pan_par, "speed": sim.speed}),
+             "pantograph": ("PantocatPantograph", {**pan_par[0], "speed": sim.speed}),
              "vehicle": ("PantocatVehicle", {"start_position": sim.start_position, "speed": sim.speed})}
     lines, refs = [], {}
     for unit, (name, values) in units.items():

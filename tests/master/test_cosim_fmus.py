@@ -21,7 +21,7 @@ def test_iterations_through_fmus_free_their_states(tmp_path):
     sim = preset.simulation
     with FmuInstance(fmus["PantocatCatenary"], "c") as c, FmuInstance(fmus["PantocatPantograph"], "p") as p:
         cat_par, pan_par = fmu_parameters(preset, str(path))
-        res = cosimulate(FmuCatenary(c, cat_par), FmuPantograph(p, pan_par),
+        res = cosimulate(FmuCatenary(c, cat_par), [FmuPantograph(p, pan_par[0])],
                          Vehicle(sim.start_position, sim.speed), duration=preset.duration,
                          options=CouplingOptions(exchange_period=sim.time_step, explicit=True, iterations=2))
     direct = run_direct(preset, explicit=True, iterations=2)

@@ -45,20 +45,20 @@ def _jacobi_by_hand(preset, *, extrapolate):
     """Jacobi written out step by step: the catenary takes the force of t_n, or that force
     extrapolated linearly from t_(n-1) and t_n; the pantograph the wire of t_n."""
     from models.interface import BaseMotion, CatenaryInputs, PantographInputs
-    cat, pan = direct_ports(preset)
+    cat, (pan,) = direct_ports(preset)
     sim = preset.simulation
     h, v = sim.time_step, sim.speed
     vehicle = Vehicle(sim.start_position, v)
-    cat.initialize(vehicle.position(0.0), v)
-    wire = cat.outputs()
+    cat.initialize([vehicle.position(0.0)], v)
+    (wire,) = cat.outputs()
     pan.initialize(PantographInputs.of(wire, BaseMotion(0.0, 0.0), v))
     forces = [pan.outputs().contact_force]
     for n in range(int(round(preset.duration / h))):
         f1 = forces[-1]
         f = 2 * f1 - forces[-2] if extrapolate and n > 0 else f1
-        cat.step(n * h, h, CatenaryInputs(vehicle.position(n * h), v, max(f, 0.0)))
+        cat.step(n * h, h, [CatenaryInputs(vehicle.position(n * h), v, max(f, 0.0))])
         pan.step(n * h, h, PantographInputs.of(wire, BaseMotion(0.0, 0.0), v))
-        wire = cat.outputs()
+        (wire,) = cat.outputs()
         forces.append(pan.outputs().contact_force)
     return np.array(forces)
 
@@ -74,9 +74,9 @@ def test_jacobi_extrapolation_and_progress_do_what_they_say():
     assert np.array_equal(off, _jacobi_by_hand(preset, extrapolate=False))
     assert np.abs(on - off).max() > 1e-3
     calls = []
-    cat, pan = direct_ports(preset)
+    cat, pans = direct_ports(preset)
     sim = preset.simulation
-    res = cosimulate(cat, pan, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+    res = cosimulate(cat, pans, Vehicle(sim.start_position, sim.speed), duration=preset.duration,
                      options=CouplingOptions(exchange_period=sim.time_step, coupling="jacobi"),
                      progress=lambda i, n: calls.append((i, n)))
     n_steps = int(round(preset.duration / sim.time_step))
@@ -88,7 +88,7 @@ def test_jacobi_extrapolation_and_progress_do_what_they_say():
 def test_cosimulate_takes_its_options_by_keyword_only():
     import inspect
     params = inspect.signature(cosimulate).parameters
-    assert [p.name for p in params.values() if p.kind is p.POSITIONAL_OR_KEYWORD] == ["catenary", "pantograph",
+    assert [p.name for p in params.values() if p.kind is p.POSITIONAL_OR_KEYWORD] == ["catenary", "pantographs",
                                                                                        "vehicle"]
     assert {"duration", "options", "progress"} <= {p.name for p in params.values() if p.kind is p.KEYWORD_ONLY}
 

@@ -1,0 +1,152 @@
+"""The train under the line: how many pantographs are raised, how far apart, which pantograph each
+is, and the vertical motion of the car roof under each (a recorded CSV).
+
+The leading pantograph runs at ``simulation.start_position`` and is the preset's ``[pantograph]``;
+the trailing ones follow at the offsets the spacing gives, each the leading one's table repeated
+or its own ``[[train.trailing]]`` table (mixed pantographs). A trailing pantograph whose position
+is not yet on the line (negative) presses on the rigid wire of the line's start and loads nothing;
+it enters the line as the train runs on.
+"""
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from models.interface import BaseMotion
+from models.pantograph.params import PantographParams
+from models.params import ParameterError, check_plausible
+
+#: the most pantographs a train takes (the catenary FMU has four contact ports)
+MAX_PANTOGRAPHS = 4
+
+
+@dataclass(frozen=True)
+class TrainParams:
+    """pantographs: number of raised pantographs (1–4); spacing: m between consecutive pantographs,
+    one value for all or one per gap (leading to trailing); trailing: one pantograph table per
+    trailing pantograph (none: the ``[pantograph]`` table repeated); roof_motion: path of a CSV of
+    car-roof vertical displacement (``time_s`` and one ``displacement_m`` column for every
+    pantograph, or one for all; None: no roof motion), read by the vehicle (the master's, the
+    monolithic solver's, the vehicle FMU's) and checked before a run (:func:`load_roof_motion`)."""
+
+    pantographs: int = 1
+    spacing: float | tuple[float, ...] = 200.0
+    trailing: tuple[PantographParams, ...] = ()
+    roof_motion: str | None = None
+
+    def __post_init__(self) -> None:
+        n = self.pantographs
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_PANTOGRAPHS:
+            raise ParameterError("pantographs", n, f"must be an integer from 1 to {MAX_PANTOGRAPHS}")
+        gaps = self.gaps
+        if isinstance(self.spacing, tuple) and len(self.spacing) != n - 1:
+            raise ParameterError("spacing", list(self.spacing), f"needs {n - 1} values, one per gap between "
+                                 f"{n} pantographs (or one value for all)")
+        for i, gap in enumerate(gaps):
+            name = "spacing" if not isinstance(self.spacing, tuple) else f"spacing[{i}]"
+            check_plausible(name, gap, 1.0, 5000.0, "m")
+        if self.trailing and len(self.trailing) != n - 1:
+            raise ParameterError("trailing", f"{len(self.trailing)} tables",
+                                 f"needs {n - 1} pantograph tables, one per trailing pantograph (or none)")
+        if self.roof_motion is not None and not self.roof_motion.strip():
+            raise ParameterError("roof_motion", self.roof_motion, "give a CSV file's path, or leave it out")
+
+    @property
+    def gaps(self) -> tuple[float, ...]:
+        """The distance between consecutive pantographs, m (leading to trailing)."""
+        n = self.pantographs
+        if isinstance(self.spacing, tuple):
+            return tuple(float(s) for s in self.spacing)
+        return (float(self.spacing),) * (n - 1)
+
+    @property
+    def offsets(self) -> tuple[float, ...]:
+        """Each pantograph's distance behind the leading one, m (0 first)."""
+        out = [0.0]
+        for gap in self.gaps[: self.pantographs - 1]:
+            out.append(out[-1] + gap)
+        return tuple(out)
+
+    def pantograph(self, index: int, leading: PantographParams) -> PantographParams:
+        """Pantograph ``index`` (0 = the leading one, whose table is ``leading``)."""
+        if not 0 <= index < self.pantographs:
+            raise ParameterError("pantograph index", index + 1, f"the train has {self.pantographs} pantographs")
+        if index == 0 or not self.trailing:
+            return leading
+        return self.trailing[index - 1]
+
+
+@dataclass(frozen=True)
+class RoofMotion:
+    """Car-roof vertical displacement under each pantograph, sampled at ``time`` (s): ``displacement``
+    (nt, pantographs), m, linear between samples and held before the first and after the last."""
+
+    time: np.ndarray
+    displacement: np.ndarray
+
+    def base(self, t: float, index: int) -> BaseMotion:
+        """Roof displacement and velocity under pantograph ``index`` at time ``t`` (the velocity is the
+        slope of the sample interval that begins at or before ``t``)."""
+        tt, z = self.time, self.displacement[:, index]
+        if t <= tt[0]:
+            return BaseMotion(float(z[0]), 0.0 if t < tt[0] else float((z[1] - z[0]) / (tt[1] - tt[0])))
+        if t >= tt[-1]:
+            return BaseMotion(float(z[-1]), 0.0)
+        k = int(np.searchsorted(tt, t, side="right")) - 1
+        slope = (z[k + 1] - z[k]) / (tt[k + 1] - tt[k])
+        return BaseMotion(float(z[k] + slope * (t - tt[k])), float(slope))
+
+    @property
+    def end(self) -> float:
+        return float(self.time[-1])
+
+
+def roof_motion_text(source: str) -> str:
+    """The CSV text of a roof-motion record: the text itself (several lines) or the file at ``source``."""
+    if "\n" in source:
+        return source
+    path = Path(source)
+    if not path.is_file():
+        raise ParameterError("train.roof_motion", source, "no such file")
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ParameterError("train.roof_motion", source, f"cannot be read ({err})") from None
+
+
+def load_roof_motion(source: str, pantographs: int) -> RoofMotion:
+    """Read a roof-motion CSV (a path, or the CSV text): a header row, then ``time_s`` and one
+    displacement column (m) per pantograph, or one column for all; times increasing."""
+    name = "train.roof_motion"
+    rows = [r for r in csv.reader(io.StringIO(roof_motion_text(source))) if r and any(c.strip() for c in r)]
+    if len(rows) < 3:
+        raise ParameterError(name, source if "\n" not in source else "CSV text",
+                             "needs a header row and at least two samples")
+    header, body = rows[0], rows[1:]
+    columns = len(header) - 1
+    if columns not in (1, pantographs):
+        raise ParameterError(name, ", ".join(header), f"needs time_s and 1 or {pantographs} displacement columns "
+                             f"(one per pantograph), got {columns}")
+    try:
+        data = np.array([[float(c) for c in r] for r in body])
+    except ValueError as err:
+        raise ParameterError(name, source if "\n" not in source else "CSV text", f"not numbers: {err}") from None
+    if data.ndim != 2 or data.shape[1] != columns + 1:
+        raise ParameterError(name, source if "\n" not in source else "CSV text",
+                             f"every row needs {columns + 1} values")
+    if not np.isfinite(data).all():
+        raise ParameterError(name, source if "\n" not in source else "CSV text", "holds a value that is not finite")
+    time = data[:, 0]
+    if not np.all(np.diff(time) > 0):
+        raise ParameterError(name, source if "\n" not in source else "CSV text", "times must increase")
+    z = data[:, 1:]
+    if np.abs(z).max() > 1.0:
+        raise ParameterError(name, float(np.abs(z).max()), "a roof displacement above 1 m is not plausible")
+    if columns == 1:
+        z = np.repeat(z, pantographs, axis=1)
+    return RoofMotion(time, z)
+

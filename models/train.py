@@ -90,13 +90,15 @@ class RoofMotion:
 
     def base(self, t: float, index: int) -> BaseMotion:
         """Roof displacement and velocity under pantograph ``index`` at time ``t`` (the velocity is the
-        slope of the sample interval that begins at or before ``t``)."""
+        slope of the sample interval that begins at or before ``t``; a time within round-off of a
+        sample counts as that sample's, so that hosts that add up their step sizes get the same)."""
         tt, z = self.time, self.displacement[:, index]
-        if t <= tt[0]:
-            return BaseMotion(float(z[0]), 0.0 if t < tt[0] else float((z[1] - z[0]) / (tt[1] - tt[0])))
-        if t >= tt[-1]:
+        snap = 1e-9 * max(1.0, abs(t))
+        if t < tt[0] - snap:
+            return BaseMotion(float(z[0]), 0.0)
+        if t >= tt[-1] - snap:
             return BaseMotion(float(z[-1]), 0.0)
-        k = int(np.searchsorted(tt, t, side="right")) - 1
+        k = max(0, int(np.searchsorted(tt, t + snap, side="right")) - 1)
         slope = (z[k + 1] - z[k]) / (tt[k + 1] - tt[k])
         return BaseMotion(float(z[k] + slope * (t - tt[k])), float(slope))
 

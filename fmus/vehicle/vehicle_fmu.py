@@ -1,7 +1,9 @@
 """FMI 2.0 co-simulation FMU of a vehicle at constant speed: each pantograph's position along the
 line and the car-roof vertical motion under it (from a recorded CSV, or none), for importers that
 have no vehicle model of their own (the SSP export uses it); its variables are declared in
-models.interface.VEHICLE. The outputs hold at the communication point, the end of the last step."""
+models.interface.VEHICLE. The outputs are computed when read, from the parameters and the time of
+the communication point (the end of the last step, 0 before the first): an importer that reads them
+during initialization, before this FMU's own initialization ends, gets the right start values."""
 import math
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
@@ -19,32 +21,54 @@ class PantocatVehicle(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._roof = None
+        self._roof_key = None
         self._failed = None
-        register_unit(self, VEHICLE)
+        self._time = 0.0
+        getters = {}
+        for port in range(CONTACT_PORTS):
+            getters[port_name("position", port)] = lambda port=port: self._position(port)
+            getters[port_name("base_displacement", port)] = lambda port=port: self._base(port)[0]
+            getters[port_name("base_velocity", port)] = lambda port=port: self._base(port)[1]
+        register_unit(self, VEHICLE, getters)
 
-    def _offsets(self):
-        return [0.0] + [getattr(self, f"offset_{k + 1}") for k in range(1, CONTACT_PORTS)]
+    def _offset(self, port):
+        return 0.0 if port == 0 else getattr(self, f"offset_{port + 1}")
 
-    def _set_outputs(self, t):
-        for port, offset in enumerate(self._offsets()):
-            used = port < int(self.pantographs)
-            setattr(self, port_name("position", port), self.start_position - offset + self.speed * t if used else 0.0)
-            base = self._roof.base(t, port) if used and self._roof is not None else (0.0, 0.0)
-            setattr(self, port_name("base_displacement", port), base[0])
-            setattr(self, port_name("base_velocity", port), base[1])
+    def _position(self, port):
+        if port >= int(self.pantographs):
+            return 0.0
+        return self.start_position - self._offset(port) + self.speed * self._time
+
+    def _roof_motion(self):
+        """The roof motion of the ``roof_motion`` parameter (read once per value), or None."""
+        if not self.roof_motion:
+            return None
+        key = (self.roof_motion, int(self.pantographs))
+        if key != self._roof_key:
+            from models.train import load_roof_motion
+            self._roof, self._roof_key = load_roof_motion(self.roof_motion, int(self.pantographs)), key
+        return self._roof
+
+    def _base(self, port):
+        if port >= int(self.pantographs) or self._failed:
+            return 0.0, 0.0
+        try:
+            roof = self._roof_motion()
+        except Exception as err:
+            self.log(f"could not read the roof motion: {err}", Fmi2Status.error)
+            return math.nan, math.nan
+        return (0.0, 0.0) if roof is None else tuple(roof.base(self._time, port))
 
     def exit_initialization_mode(self):
         try:
             count = int(self.pantographs)
             if not 1 <= count <= CONTACT_PORTS:
                 raise ValueError(f"pantographs = {count}: must lie in [1, {CONTACT_PORTS}]")
-            values = [self.start_position, self.speed, *self._offsets()]
+            values = [self.start_position, self.speed, *(self._offset(k) for k in range(CONTACT_PORTS))]
             if not all(math.isfinite(v) for v in values):
                 raise ValueError(f"start_position, speed and offsets must be finite, got {values}")
-            if self.roof_motion:
-                from models.train import load_roof_motion
-                self._roof = load_roof_motion(self.roof_motion, count)
-            self._set_outputs(0.0)
+            self._roof_motion()
+            self._time = 0.0
         except Exception as err:
             self._failed = f"vehicle initialization failed: {err}"
             self.log(self._failed, Fmi2Status.error)
@@ -54,9 +78,5 @@ class PantocatVehicle(Fmi2Slave):
         if self._failed:
             self.log(f"refusing to step: {self._failed}", Fmi2Status.error)
             return False
-        try:
-            self._set_outputs(current_time + step_size)
-            return True
-        except Exception as err:
-            self.log(f"vehicle step at t = {current_time} s refused: {err}", Fmi2Status.error)
-            return False
+        self._time = current_time + step_size
+        return True

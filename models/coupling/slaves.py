@@ -135,11 +135,10 @@ class CatenarySlave:
         return float(self.forces[0])
 
     def _check_position(self, port: int, position: float) -> None:
-        """Port 1 (the leading pantograph) must be on the line; a trailing one may still be before it."""
-        low = 0.0 if port == 0 else -math.inf
-        if not math.isfinite(position) or not low <= position <= self.model.length:
-            where = f"[0, {self.model.length}]" if port == 0 else f"up to {self.model.length}"
-            raise SlaveError(f"{port_name('position', port)} = {position!r} m: outside the line {where} m")
+        """A finite position: on the line [0, L], or off it, before (a trailing pantograph not yet on
+        it) or past its end (a leading one), where the pantograph meets the rigid wire of the end."""
+        if not math.isfinite(position):
+            raise SlaveError(f"{port_name('position', port)} = {position!r} m: must be finite")
 
     def _prepare(self) -> None:
         """Predict the next internal step (positions advanced by one internal step)."""

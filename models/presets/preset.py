@@ -89,10 +89,11 @@ class Preset:
         if sim.start_position >= length:
             raise ParameterError("simulation.start_position", sim.start_position,
                                  f"must lie on the line [0, {length}) m")
-        end = sim.start_position + sim.speed * self.duration
+        end = sim.start_position - self.offsets[-1] + sim.speed * self.duration
         if end > length * (1 + 1e-12):
+            which = "the pantograph" if self.train.pantographs == 1 else "the last pantograph"
             raise ParameterError("simulation.duration", sim.duration,
-                                 f"the pantograph would leave the {length} m line (reaches {end:.1f} m)")
+                                 f"{which} would leave the {length} m line (reaches {end:.1f} m)")
         for table in NOTES:
             for key, note in getattr(self, table).items():
                 try:
@@ -121,12 +122,14 @@ class Preset:
 
     @property
     def duration(self) -> float:
-        """Simulated time, s: the given duration, or until the pantograph reaches the last support."""
+        """Simulated time, s: the given duration, or until the (last) pantograph reaches the last
+        support; a leading pantograph then runs on past the line's end (on the rigid wire there)."""
         sim = self.simulation
         if sim.duration is not None:
             return sim.duration
         # a whole number of time steps that ends on the line, whatever the speed
-        return step_count((self.catenary.line.length - sim.start_position) / sim.speed, sim.time_step) * sim.time_step
+        travel = self.catenary.line.length - (sim.start_position - self.offsets[-1])
+        return step_count(travel / sim.speed, sim.time_step) * sim.time_step
 
     def replace(self, **dotted: Any) -> Preset:
         """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``."""

@@ -37,6 +37,36 @@ def test_cli_run_through_the_fmus(tmp_path):
     assert np.abs(data["contact_force"] - mono.contact_force).max() < 1e-6 * mono.contact_force.max()
 
 
+@pytest.mark.fmu
+def test_cli_run_with_two_pantographs_through_the_fmus(tmp_path):
+    """``--pantographs 2 --spacing S``: one column per pantograph printed, a ``pantographs`` block per
+    pantograph in summary.json (the top-level blocks the leading one's), both in contact.csv, and
+    the result of the monolithic solver."""
+    preset = short_line(spans=6, **{**CASE, "simulation.duration": 1.5})
+    path = tmp_path / "case.toml"
+    path.write_text(preset.to_toml())
+    out = tmp_path / "results"
+    proc = _cli("run", "--preset", str(path), "--pantographs", "2", "--spacing", "25", "--out", str(out),
+                "--build-dir", str(tmp_path / "fmus"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "leading" in proc.stdout and "#2" in proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["inputs"]["pantographs"] == 2 and summary["inputs"]["pantograph_offsets_m"] == [0.0, 25.0]
+    lead, trail = summary["pantographs"]
+    assert lead["contact_force"] == summary["contact_force"] and trail["offset_m"] == 25.0
+    assert trail["analysis_section_m"] != lead["analysis_section_m"]           # each over its own section
+    assert all(len(s["uplift_max_per_passage"]) == 2 for s in summary["supports"])
+    header = (out / "contact.csv").read_text().splitlines()[0].split(",")
+    assert "contact_force_2_N" in header and "position_2_m" in header
+    data = np.load(out / "timeseries.npz")
+    mono = MonolithicSolver(preset.replace(**{"train.pantographs": 2, "train.spacing": 25.0})).run()
+    assert np.abs(data["contact_forces"] - mono.contact_forces).max() < 1e-6
+    from master.analysis import contact_statistics
+    again = contact_statistics(mono.time, mono.positions[:, 1], mono.contact_forces[:, 1],
+                               tuple(trail["analysis_section_m"]))
+    assert trail["contact_force"]["std"] == pytest.approx(again["std"], rel=1e-6)
+
+
 @pytest.mark.parametrize("args, needle", [
     (["run", "--dropper", "chain"], "--dropper"),
     (["run", "--set", "catenary.contact_wire.tension=-1", "--monolithic"], "catenary.contact_wire.tension"),
@@ -49,6 +79,9 @@ def test_cli_run_through_the_fmus(tmp_path):
      "catenary.line.encumbrance"),
     (["run", "--exchange-period", "nan"], "exchange_period"),
     (["run", "--iterations", "-2"], "--iterations"),
+    (["run", "--pantographs", "6"], "train.pantographs"),
+    (["run", "--pantographs", "2", "--spacing", "0"], "train.spacing"),
+    (["run", "--pantographs", "2", "--spacing", "700"], "train.spacing"),
 ])
 def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
     proc = _cli(*args, cwd=tmp_path)

@@ -273,6 +273,38 @@ def test_cosimulation_default_exchange_matches_monolithic(fmus, tmp_path, coupli
         assert np.abs(f - mono).max() < tolerance * mono.max()
 
 
+@pytest.mark.parametrize("count, spacing", [(2, 25.0), (3, 20.0)])
+def test_several_pantographs_through_the_fmus_match_monolithic(fmus, tmp_path, count, spacing):
+    """One pantograph FMU instance per pantograph on its own contact port of the catenary FMU, the
+    trailing one given its own table (index parameter): Gauss–Seidel at the default exchange period
+    reproduces the monolithic solver to 1e-6 N for every pantograph."""
+    base = short_line(spans=6, **{"simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
+                                  "simulation.duration": 1.0, "train.pantographs": count, "train.spacing": spacing})
+    table = base.to_dict()["pantograph"]
+    preset = base.replace(**{"train.trailing": [table | {"static_uplift": 100.0 + 20.0 * k} for k in range(count - 1)]})
+    path = _preset_file(tmp_path, preset)
+    sim = preset.simulation
+    cat_par, pan_pars = fmu_parameters(preset, str(path))
+    assert [p.get("index", 1) for p in pan_pars] == list(range(1, count + 1))
+    names = ["cat"] + [f"pan{k}" for k in range(count)]
+    files = [fmus["PantocatCatenary"]] + [fmus["PantocatPantograph"]] * count
+    instances = [FmuInstance(f, n) for f, n in zip(files, names)]
+    try:
+        for inst in instances:
+            inst.__enter__()
+        res = cosimulate(FmuCatenary(instances[0], cat_par, count),
+                         [FmuPantograph(inst, par) for inst, par in zip(instances[1:], pan_pars)],
+                         Vehicle.of(preset), duration=preset.duration,
+                         options=CouplingOptions().for_time_step(sim.time_step))
+    finally:
+        for inst in instances:
+            inst.close()
+    mono = MonolithicSolver(preset).run().contact_forces
+    assert res.contact_forces.shape == mono.shape
+    assert np.abs(res.contact_forces - mono).max() < 1e-6
+    assert np.ptp(mono.mean(axis=0)) > 10.0                  # the pantographs differ
+
+
 def test_serialized_state_restores_the_catenary(fmus, tmp_path):
     preset = short_line(**{"simulation.start_position": 70.0})
     path = _preset_file(tmp_path, preset)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from master.cosim import CouplingOptions, Vehicle, cosimulate, fmu_parameters
-from tests.helpers import CASE, run_direct, short_line
+from tests.helpers import CASE, run_direct, run_direct_all, short_line
 
 pytestmark = pytest.mark.fmu
 
@@ -28,8 +28,9 @@ def test_iterations_through_fmus_free_their_states(tmp_path):
     assert np.abs(res.contact_force - direct).max() < 1e-9 * direct.max()
 
 
-def _contact_force_in_libcosim(ssp, preset) -> np.ndarray:
-    """The pantograph's contact force after each step of libcosim's fixed-step run of ``ssp``."""
+def _contact_force_in_libcosim(ssp, preset, instances=("pantograph",)) -> np.ndarray:
+    """The pantographs' contact forces (steps × instances; one column when one) after each step of
+    libcosim's fixed-step run of ``ssp``."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
@@ -40,12 +41,40 @@ def _contact_force_in_libcosim(ssp, preset) -> np.ndarray:
     execution.add_observer(observer)
     name = lambda s: s.decode() if isinstance(s, bytes) else s  # noqa: E731
     index = {name(s.name): s.index for s in execution.slave_infos()}
-    ref = {name(v.name): v.reference for v in execution.slave_variables(index["pantograph"])}["contact_force"]
+    refs = [{name(v.name): v.reference for v in execution.slave_variables(index[inst])}["contact_force"]
+            for inst in instances]
     forces = []
     for _ in range(int(round(preset.duration / h))):
         execution.step()
-        forces.append(observer.last_real_values(index["pantograph"], [ref])[0])
-    return np.array(forces)
+        forces.append([observer.last_real_values(index[inst], [ref])[0] for inst, ref in zip(instances, refs)])
+    out = np.array(forces)
+    return out[:, 0] if len(instances) == 1 else out
+
+
+def test_a_two_pantograph_ssp_with_roof_motion_runs_in_libcosim_like_the_master(tmp_path):
+    """Two pantograph instances on the catenary's ports 1 and 2, the vehicle FMU giving both
+    positions and a recorded roof motion (carried inside the SSP): libcosim's run equals the
+    master's Jacobi ordering with the forces held."""
+    pytest.importorskip("libcosimpy")
+    import math
+    import shutil
+
+    from master.ssp import export_case
+    t = np.arange(0.0, 1.0, 5e-4).tolist()
+    text = "time_s,displacement_m\n" + "".join(f"{a!r},{0.005 * math.sin(2 * math.pi * 4.0 * a)!r}\n" for a in t)
+    roof = tmp_path / "roof.csv"
+    roof.write_text(text)
+    preset = short_line(**{**CASE, "train.pantographs": 2, "train.spacing": 30.0, "train.roof_motion": str(roof)})
+    written, _ = export_case(preset, "en50318-2002", tmp_path / "made" / "case.ssp", build_dir=tmp_path / "fmus")
+    ssp = tmp_path / "moved" / "case.ssp"
+    ssp.parent.mkdir()
+    shutil.move(written, ssp)
+    roof.unlink()                                  # the roof motion travels inside the SSP
+    forces = _contact_force_in_libcosim(ssp, preset, ("pantograph", "pantograph_2"))
+    roof.write_text(text)
+    master = run_direct_all(preset, coupling="jacobi", extrapolate=False)
+    assert forces.shape == (master.shape[0] - 1, 2) and forces.std(axis=0).min() > 1.0
+    assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()
 
 
 def test_ssp_runs_in_libcosim_like_the_master(tmp_path):

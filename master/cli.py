@@ -196,6 +196,10 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--kid", nargs="+", action="extend", metavar="N_PER_M",
                     help="spring dropper stiffnesses of the k_id study, N/m (default: 1e6,1.5e6,2.1e6,2.5e6,3e6)")
     st.add_argument("--duration", type=float, help="simulated time per case, s (default: the preset's)")
+    st.add_argument("--pantographs", type=int, default=1, metavar="N",
+                    help="raised pantographs, 1-4 (default: 1): dropper loads of every passage")
+    st.add_argument("--spacing", type=float, metavar="M",
+                    help="distance between consecutive pantographs, m (default: the preset's train.spacing)")
     st.add_argument("--wohler-exponent", type=float, default=5.0,
                     help="S-N curve exponent m of the damage index (default: 5, an assumption)")
     _add_cluster_options(st)
@@ -354,7 +358,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     cfg = study.StudyConfig.create(preset=args.preset, speeds=_numbers("speeds", args.speeds) or study.SPEEDS,
                                    k_id=_numbers("kid", args.kid) or study.K_ID,
                                    dropper_loads=not args.preset_mesh,
-                                   duration=args.duration, exponent=args.wohler_exponent)
+                                   duration=args.duration, exponent=args.wohler_exponent,
+                                   pantographs=args.pantographs, spacing=args.spacing)
     report, comp = study.run_study(cfg, args.out, args.workers, args.scheduler, args.build_dir,
                                    console.sweep_progress(args.quiet))
     if not args.quiet:

@@ -18,6 +18,19 @@ from master.results import ResultsFolder
 from models.params import ParameterError
 
 
+def _pantographs(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """The per-pantograph blocks of a summary (a results folder of before them: the one pantograph)."""
+    return summary.get("pantographs") or [{"index": 1, "offset_m": 0.0, "contact_force": summary["contact_force"],
+                                           "analysis_section_m": summary["analysis_section_m"],
+                                           "uplift_at_support_max": summary["uplift_at_support_max"]}]
+
+
+def _which(block: dict[str, Any]) -> str:
+    if block["index"] == 1:
+        return "leading pantograph"
+    return f"pantograph {block['index']} ({block['offset_m']:g} m behind)"
+
+
 def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     """Draw the report's figures into ``out``; returns name -> PNG path."""
     plt = pyplot()
@@ -25,31 +38,45 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     t, x, f = s["time"], s["position"], s["contact_force"]
     dt = float(t[1] - t[0])
-    ff = lowpass(f, dt)
     lo, hi = summ["analysis_section_m"]
     cf = summ["contact_force"]
     paths = {}
 
-    fig, ax = plt.subplots(figsize=(11, 4))
-    ax.plot(x, f, lw=0.5, color="0.6", label="raw")
-    ax.plot(x, ff, lw=1.2, color="C0", label=f"0–{CUTOFF_HZ:g} Hz")
-    ax.axvspan(lo, hi, color="C2", alpha=0.08, label="analysis section")
-    ax.axhline(cf["mean"], color="C3", lw=0.8, ls="--", label=f"mean {cf['mean']:.1f} N")
-    for k in range(res.n_spans + 1):
-        ax.axvline(k * res.span_length, color="0.85", lw=0.6, zorder=0)
-    ax.set(xlabel="pantograph position (m)", ylabel="contact force (N)",
-           title="Contact force along the line (vertical lines: supports)")
-    ax.legend(loc="upper right", fontsize=8)
+    positions = s.get("positions", x[:, None])
+    forces = s.get("contact_forces", f[:, None])
+    pans = _pantographs(summ)
+    count = positions.shape[1]
+    fig, axes = plt.subplots(count, 1, figsize=(11, 4 if count == 1 else 2.9 * count), squeeze=False, sharex=True)
+    for k, ax in enumerate(axes[:, 0]):
+        on = positions[:, k] >= 0.0                   # a trailing pantograph not yet on the line is left out
+        p_lo, p_hi = pans[k]["analysis_section_m"]
+        mean = pans[k]["contact_force"]["mean"]
+        ax.plot(positions[on, k], forces[on, k], lw=0.5, color="0.6", label="raw")
+        ax.plot(positions[on, k], lowpass(forces[:, k], dt)[on], lw=1.2, color=f"C{k}", label=f"0–{CUTOFF_HZ:g} Hz")
+        ax.axvspan(p_lo, p_hi, color="C2", alpha=0.08, label="analysis section")
+        ax.axhline(mean, color="C3", lw=0.8, ls="--", label=f"mean {mean:.1f} N")
+        for edge in range(res.n_spans + 1):
+            ax.axvline(edge * res.span_length, color="0.85", lw=0.6, zorder=0)
+        ax.set(ylabel="contact force (N)", xlim=(0.0, res.n_spans * res.span_length))
+        if count > 1:
+            ax.set_title(f"{_which(pans[k])}: contact force along the line", fontsize=10)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("pantograph position (m)")
+    if count == 1:
+        axes[0, 0].set_title("Contact force along the line (vertical lines: supports)")
     paths["contact_force"] = save_figure(fig, out / "contact_force.png", dpi=110)
 
-    sel = (x >= lo) & (x <= hi)
-    seg = f[sel] - f[sel].mean()
-    freq = np.fft.rfftfreq(seg.size, dt)
-    amp = 2.0 * np.abs(np.fft.rfft(seg * np.hanning(seg.size))) / np.hanning(seg.size).sum()
     speed = float(res.inputs["simulation"]["speed_kmh"]) / 3.6
     fig, ax = plt.subplots(figsize=(11, 3.6))
-    keep = freq <= 60.0
-    ax.plot(freq[keep], amp[keep], lw=0.8)
+    for k in range(count):
+        p_lo, p_hi = pans[k]["analysis_section_m"]
+        sel = (positions[:, k] >= p_lo) & (positions[:, k] <= p_hi)
+        seg = forces[sel, k] - forces[sel, k].mean()
+        freq = np.fft.rfftfreq(seg.size, dt)
+        amp = 2.0 * np.abs(np.fft.rfft(seg * np.hanning(seg.size))) / np.hanning(seg.size).sum()
+        keep = freq <= 60.0
+        ax.plot(freq[keep], amp[keep], lw=0.8, color=f"C{k}", ls=("-", "--", "-.", ":")[k % 4],
+                label=_which(pans[k]) if count > 1 else None)
     ax.axvline(CUTOFF_HZ, color="C3", ls="--", lw=0.8, label=f"{CUTOFF_HZ:g} Hz filter")
     ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0,
                label=f"span passing {speed / res.span_length:.2f} Hz")
@@ -61,12 +88,26 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     sx, up = s["support_x"], s["support_uplift"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
     if sx.size:
-        axes[0].bar(sx, 1000 * up.max(axis=0), width=0.4 * res.span_length, color="C1")
+        width = 0.8 * res.span_length / count
+        for k in range(count):
+            per = [sup.get("uplift_max_per_passage", [sup["uplift_max"]])[k] for sup in summ["supports"]]
+            heights = [1000 * v if v is not None else 0.0 for v in per]
+            axes[0].bar(sx + (k - (count - 1) / 2) * width, heights, width=width, color=f"C{k + 1}",
+                        hatch=("", "//", "..", "xx")[k % 4], label=_which(pans[k]) if count > 1 else None)
         axes[0].axvspan(lo, hi, color="C2", alpha=0.08)
         i = int(np.argmax(up.max(axis=0)))
         axes[1].plot(t, 1000 * up[:, i], lw=0.9)
+        for k in range(count):                        # when each pantograph passes that support
+            passes = np.flatnonzero(np.diff(np.sign(positions[:, k] - sx[i])) > 0)
+            if passes.size:
+                axes[1].axvline(t[passes[0]], color=f"C{k + 1}", ls=("--", ":", "-.", "--")[k % 4], lw=1.0,
+                                label=f"{_which(pans[k])} passes" if count > 1 else "pantograph passes")
         axes[1].set(title=f"Uplift at the support at {sx[i]:.0f} m", xlabel="time (s)", ylabel="uplift (mm)")
-    axes[0].set(title="Maximum uplift at each support", xlabel="support position (m)", ylabel="uplift (mm)")
+        axes[1].legend(fontsize=8)
+        if count > 1:
+            axes[0].legend(fontsize=8)
+    axes[0].set(title="Maximum uplift at each support" + (" per passage" if count > 1 else ""),
+                xlabel="support position (m)", ylabel="uplift (mm)")
     paths["uplift"] = save_figure(fig, out / "uplift.png", dpi=110)
 
     spans = summ["spans"]
@@ -102,6 +143,7 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
     figures(res, res.path / "figures", span)
     summ, inp = res.summary, res.summary["inputs"]
     cf = summ["contact_force"]
+    pans = _pantographs(summ)
     lo, hi = summ["analysis_section_m"]
     parts = [f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
              (f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, "
@@ -110,11 +152,21 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
               f"({html.escape(str(inp.get('solver', '')))}), wall time {summ['timing']['wall_s']:.2f} s. "
               f"Analysis section {lo:.0f}–{hi:.0f} m.</p>"), extra_html,
              "<h2>Contact force (0–20 Hz)</h2>",
-             table(["mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)", "max (N)", "min (N)", "contact loss (%)"],
-                   [[cf["mean"], cf["std"], cf["stat_max"], cf["stat_min"], cf["max"], cf["min"], cf["loss_pct"]]]),
+             (table(["mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)", "max (N)", "min (N)", "contact loss (%)"],
+                    [[cf["mean"], cf["std"], cf["stat_max"], cf["stat_min"], cf["max"], cf["min"], cf["loss_pct"]]])
+              if len(pans) == 1 else
+              "<p>Each pantograph over its own analysis section (the default: its own run over the line).</p>"
+              + table(["pantograph", "offset (m)", "section (m)", "mean (N)", "σ (N)", "Fm+3σ (N)", "Fm−3σ (N)",
+                       "max (N)", "min (N)", "contact loss (%)", "uplift in its passage (mm)"],
+                      [[_which(p), p["offset_m"], "{:.0f}–{:.0f}".format(*p["analysis_section_m"]),
+                        p["contact_force"]["mean"], p["contact_force"]["std"], p["contact_force"]["stat_max"],
+                        p["contact_force"]["stat_min"], p["contact_force"]["max"], p["contact_force"]["min"],
+                        p["contact_force"]["loss_pct"],
+                        float("nan") if p["uplift_at_support_max"] is None else 1000 * p["uplift_at_support_max"]]
+                       for p in pans])),
              "<img src='figures/contact_force.png' alt='contact force along the line'>",
              "<img src='figures/spectrum.png' alt='contact force spectrum'>",
-             "<h2>Per span</h2>",
+             "<h2>Per span" + (" (leading pantograph)" if len(pans) > 1 else "") + "</h2>",
              "<img src='figures/span_std.png' alt='standard deviation per span'>",
              table(["span", "mean (N)", "σ (N)", "max (N)", "min (N)"],
                    [[d["span"], d["mean"], d["std"], d["max"], d["min"]] for d in summ["spans"]]),

@@ -53,14 +53,18 @@ class StudyConfig:
     #: run every case under the dropper-load setting (models.presets.DROPPER_LOADS: converged impact
     #: peaks), else on the preset's own mesh and time step
     dropper_loads: bool = True
+    #: raised pantographs and their spacing (m): the dropper loads of multiple traction, both passages
+    #: counted; the contact-force figures are the leading pantograph's
+    pantographs: int = 1
+    spacing: float | None = None            # None: the preset's train.spacing
 
     @classmethod
     def create(cls, preset: str = "seed-350", speeds: Iterable[float] = SPEEDS, k_id: Iterable[float] = K_ID,
                duration: float | None = None, exponent: float = fatigue.DEFAULT_EXPONENT,
-               dropper_loads: bool = True) -> StudyConfig:
+               dropper_loads: bool = True, pantographs: int = 1, spacing: float | None = None) -> StudyConfig:
         """A configuration with ``speeds`` and ``k_id`` as floats, sorted, repeats dropped."""
         return cls(preset, tuple(sorted({float(v) for v in speeds})), tuple(sorted({float(k) for k in k_id})),
-                   duration, exponent, dropper_loads)
+                   duration, exponent, dropper_loads, pantographs, spacing)
 
     def __post_init__(self) -> None:
         for name, values in (("speeds", self.speeds), ("k_id", self.k_id)):
@@ -110,6 +114,10 @@ class StudyConfig:
         common: dict[str, Any] = dict(DROPPER_LOADS) if self.dropper_loads else {}
         if self.duration is not None:
             common["simulation.duration"] = self.duration
+        if self.pantographs != 1:
+            common["train.pantographs"] = self.pantographs
+        if self.spacing is not None:
+            common["train.spacing"] = self.spacing
         out: dict[CaseKey, Case] = {}
         for model in MODELS:
             for v in self.speeds:

@@ -42,7 +42,12 @@ def write_study_report(cfg: StudyConfig, res: StudyResults, comparison: Sequence
     setup = res.setup
     cpu = res.cpu_time_s
     parts = ["<h1>Dropper models: the seed paper's study, reproduced</h1>",
-             (f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {setup.duration_s:g} s simulated per case, speeds "
+             (f"<p>Preset <b>{html.escape(cfg.preset)}</b>, {setup.duration_s:g} s simulated per case, "
+              + (f"{len(setup.pantograph_offsets_m)} pantographs at "
+                 f"{', '.join(f'{d:g}' for d in setup.pantograph_offsets_m)} m behind the leading one (dropper "
+                 "loads of every passage; contact-force figures: the leading pantograph), "
+                 if len(setup.pantograph_offsets_m) > 1 else "")
+              + "speeds "
               f"{', '.join(f'{v:g}' for v in speeds)} km/h, spring stiffness k_id "
               f"{', '.join(f'{k / 1e3:g}' for k in cfg.k_id)} kN/m at {v0:g} km/h, "
               + ("under the dropper-load setting (elements graded to 0.05 m at the dropper clamps, 0.125 ms time "

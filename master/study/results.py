@@ -306,9 +306,12 @@ class StudySetup:
     duration_s: float
     span_length_m: float
     start_position_m: float
+    #: the raised pantographs' offsets behind the leading one, m (one pantograph: [0])
+    pantograph_offsets_m: tuple[float, ...] = (0.0,)
 
     def to_json(self) -> dict[str, Any]:
-        return {**asdict(self), "speeds_kmh": list(self.speeds_kmh), "k_id_N_per_m": list(self.k_id_N_per_m)}
+        return {**asdict(self), "speeds_kmh": list(self.speeds_kmh), "k_id_N_per_m": list(self.k_id_N_per_m),
+                "pantograph_offsets_m": list(self.pantograph_offsets_m)}
 
 
 @dataclass(frozen=True)
@@ -382,7 +385,9 @@ def analyse(cfg: StudyConfig, runs: Mapping[CaseKey, Run]) -> StudyResults:
     setup = StudySetup(preset=cfg.preset, speeds_kmh=cfg.speeds, k_id_N_per_m=cfg.k_id, reference_speed_kmh=v0,
                        span=SPAN, wohler_exponent=cfg.exponent,
                        duration_s=ref.folder.summary["timing"]["simulated_s"], span_length_m=ref.folder.span_length,
-                       start_position_m=float(ref.folder.series["position"][0]))
+                       start_position_m=float(ref.folder.series["position"][0]),
+                       pantograph_offsets_m=tuple(float(d) for d in ref.folder.summary["inputs"].get(
+                           "pantograph_offsets_m", [0.0])))
     span_droppers = {(SPAN, i): {m: base[(m, v0)].versus(ref, i) for m in MODELS} for i in range(1, n_droppers + 1)}
     fat, edges = _fatigue(cfg, base, lambda run: run.band)
     fat20, edges20 = _fatigue(cfg, base, lambda run: run.filtered)

@@ -22,8 +22,11 @@ STAT_COLUMNS = {
     "contact_max_N": "contact_force.max", "contact_min_N": "contact_force.min",
     "contact_loss_pct": "contact_force.loss_pct", "uplift_at_support_max_m": "uplift_at_support_max",
 }
+#: the same of the last pantograph of the train (with one pantograph: the leading one's), each over
+#: its own analysis section
+TRAILING_COLUMNS = {f"trailing_{col}": f"{dotted}" for col, dotted in STAT_COLUMNS.items()}
 FIXED_COLUMNS = ["case", "status", "preset", "preset_digest", "section_m", "dropper_model", "speed_kmh"]
-TAIL_COLUMNS = [*STAT_COLUMNS, "droppers_slack", "dropper_force_max_N", "dropper_force_min_N",
+TAIL_COLUMNS = [*STAT_COLUMNS, *TRAILING_COLUMNS, "droppers_slack", "dropper_force_max_N", "dropper_force_min_N",
                 "wall_s", "cpu_s", "real_time_factor", "worker", "results", "error"]
 
 #: one row of the table, by column: the values a worker returns, or the strings read back from the file
@@ -49,6 +52,12 @@ def summary_row(summary: dict[str, Any]) -> Row:
     out: Row = {}
     for col, dotted in STAT_COLUMNS.items():
         value: Any = summary
+        for part in dotted.split("."):
+            value = value[part]
+        out[col] = value
+    trailing = (summary.get("pantographs") or [summary])[-1]
+    for col, dotted in TRAILING_COLUMNS.items():
+        value = trailing
         for part in dotted.split("."):
             value = value[part]
         out[col] = value

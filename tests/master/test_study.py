@@ -276,3 +276,18 @@ def test_pointwise_difference_is_taken_in_the_passage_window():
     window = np.array([True, True, True, False])            # the last sample is outside the passage
     assert pointwise(force, ref, window) == pytest.approx(100.0 * 20.0 / 200.0)
     assert np.isnan(pointwise(force, ref, np.zeros(4, dtype=bool)))
+
+
+def test_a_study_of_several_pantographs_runs_every_case_with_the_train():
+    """``study --pantographs 2 --spacing 150``: every case carries the train (dropper loads of both
+    passages); a bad count is refused by name before anything runs."""
+    from master.study import StudyConfig
+    from models.params import ParameterError
+    cfg = StudyConfig.create(speeds=[300.0], k_id=[2.1e6], pantographs=2, spacing=150.0)
+    cases = cfg.cases()
+    assert cases and all(dict(c.changes)["train.pantographs"] == 2 and dict(c.changes)["train.spacing"] == 150.0
+                         for c in cases.values())
+    assert all(c.resolve().offsets == (0.0, 150.0) for c in cases.values())
+    assert all("train.pantographs" not in dict(c.changes) for c in StudyConfig.create(speeds=[300.0]).cases().values())
+    with pytest.raises(ParameterError, match="train.pantographs"):
+        StudyConfig.create(speeds=[300.0], pantographs=7).check()

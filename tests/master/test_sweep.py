@@ -222,3 +222,20 @@ def test_sweep_on_an_existing_cluster(tmp_path):
     assert not outcome.failed and sorted(outcome.ran) == sorted(c.key for c in cases)
     rows = _read(tmp_path / "sweep" / "summary.csv")
     assert [r["dropper_model"] for r in rows] == ["rod", "beam"] and all(r["status"] == "ok" for r in rows)
+
+
+def test_the_table_has_the_trailing_pantographs_statistics():
+    """A sweep row holds the leading pantograph's statistics and the last one's (each over its own
+    section); with one pantograph both are the same."""
+    from master.sweep.table import summary_row
+    block = {"mean": 1.0, "std": 2.0, "stat_max": 3.0, "stat_min": 4.0, "max": 5.0, "min": 6.0, "loss_pct": 0.0}
+    trailing = {k: 10 * v for k, v in block.items()}
+    summary = {"contact_force": block, "uplift_at_support_max": 0.05, "droppers": [{"slack_time": 0.0, "max": 1.0,
+                                                                                    "min": 0.5}],
+               "pantographs": [{"contact_force": block, "uplift_at_support_max": 0.05},
+                               {"contact_force": trailing, "uplift_at_support_max": 0.07}]}
+    row = summary_row(summary)
+    assert row["contact_std_N"] == 2.0 and row["trailing_contact_std_N"] == 20.0
+    assert row["trailing_uplift_at_support_max_m"] == 0.07
+    single = summary_row({**summary, "pantographs": summary["pantographs"][:1]})
+    assert single["trailing_contact_std_N"] == single["contact_std_N"]

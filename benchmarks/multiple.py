@@ -7,7 +7,10 @@ For each line and speed, runs the monolithic solver (which the FMU co-simulation
 spacing, every run lasting until the last pantograph reaches the last support (the leading one
 runs on past the line's end), and prints the 0–20 Hz mean, σ, max and min and the contact loss of
 each pantograph over its own default analysis section, the largest uplift at a support during its
-passage, and the wall time. The tables and the figure of docs/multiple.md are this script's output.
+passage, and the wall time; how the line rings after a passage (the period that sets which
+spacings suit the trailing pantograph); and first, how strongly two contact points are coupled within one implicit step
+against their distance (what lets each pantograph FMU solve its own contact). The tables and the
+figure of docs/multiple.md are this script's output.
 """
 from __future__ import annotations
 
@@ -40,6 +43,91 @@ def run_case(preset_name: str, speed: float, spacing: float | None) -> dict[str,
             "wall_s": wall, "pantographs": [{"offset_m": p["offset_m"], "section_m": p["analysis_section_m"],
                                              "uplift_max_m": p["uplift_at_support_max"], **p["contact_force"]}
                                             for p in summary["pantographs"]]}
+
+
+#: distances between two contact points at which their coupling within one step is measured, m
+DISTANCES = (0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 100.0)
+
+
+def coupling() -> list[dict[str, Any]]:
+    """C_12/√(C_11·C_22) of the next-step wire heights at two contact points ``d`` apart (the
+    implicit step's cross-compliance, relative), at the preset's time step, on each line."""
+    import numpy as np
+
+    from models.catenary.model import CatenaryModel
+    from models.catenary.stepper import CatenaryStepper
+    from models.integrators import GeneralizedAlpha
+    from models.presets import load_preset
+    out = []
+    for name, _ in CASES:
+        preset = load_preset(name)
+        sim = preset.simulation
+        stepper = CatenaryStepper(CatenaryModel(preset.catenary, sim.dropper_model), sim.time_step,
+                                  GeneralizedAlpha.from_rho_inf(sim.rho_inf), contacts=2)
+        x0 = 4.5 * preset.catenary.line.span_length + 0.3        # mid-span, off the element nodes
+        for d in DISTANCES:
+            ng = stepper.predict([x0, x0 - d]).ng
+            out.append({"preset": name, "time_step_s": sim.time_step, "distance_m": d,
+                        "relative_cross_compliance": float(ng[0, 1] / np.sqrt(ng[0, 0] * ng[1, 1]))})
+    return out
+
+
+def coupling_table(rows: list[dict[str, Any]]) -> str:
+    names = list(dict.fromkeys(r["preset"] for r in rows))
+    steps = {r["preset"]: r["time_step_s"] for r in rows}
+    out = ["| distance (m) | " + " | ".join(f"{n} (dt {steps[n] * 1e3:g} ms)" for n in names) + " |",
+           "|---|" + "---|" * len(names)]
+    for d in DISTANCES:
+        cells = [next(r["relative_cross_compliance"] for r in rows if r["preset"] == n and r["distance_m"] == d)
+                 for n in names]
+        out.append(f"| {d:g} | " + " | ".join(f"{c:.1e}" for c in cells) + " |")
+    return "\n".join(out)
+
+
+def ringing(preset_name: str, speed: float) -> dict[str, Any]:
+    """How the line rings after a passage: the dominant frequency (0.3–5 Hz) of the contact wire's
+    uplift at the third interior support once one pantograph is a span past it, against the span's
+    fundamental c/(2·span) with c = √((T_c + T_m)/(ρ_c + ρ_m)) of the two wires together."""
+    import numpy as np
+
+    from models.coupling.monolithic import MonolithicSolver
+    from models.presets import load_preset
+    preset = load_preset(preset_name).replace(**{"simulation.speed_kmh": speed, "simulation.duration": None})
+    r = MonolithicSolver(preset).run()
+    cat = preset.catenary
+    span = cat.line.span_length
+    i = 2
+    after = r.position > r.layout.support_x[i] + span
+    u = r.support_uplift[after, i] - r.support_uplift[after, i].mean()
+    dt = float(r.time[1] - r.time[0])
+    n = 1 << 16
+    freq = np.fft.rfftfreq(n, dt)
+    amp = np.abs(np.fft.rfft(u * np.hanning(u.size), n))
+    peak = float(freq[np.argmax(amp * ((freq > 0.3) & (freq < 5.0)))])
+    c = ((cat.contact_wire.tension + cat.messenger_wire.tension)
+         / (cat.contact_wire.mass_per_length + cat.messenger_wire.mass_per_length)) ** 0.5
+    return {"preset": preset_name, "support_m": float(r.layout.support_x[i]), "window_s": float(u.size * dt),
+            "ringing_hz": peak, "span_fundamental_hz": c / (2 * span)}
+
+
+def ringing_table(rings: list[dict[str, Any]], rows: list[dict[str, Any]]) -> str:
+    """Per line and speed: the ringing period, the distance the train runs in it, and the spacings
+    at which the trailing pantograph's σ has a local minimum."""
+    out = ["| line | ringing (Hz) | span fundamental c/(2·span) (Hz) | km/h | v·T_ring (m) | "
+           "spacings of least trailing σ (m) |", "|---|---|---|---|---|---|"]
+    for ring in rings:
+        for preset, speeds in CASES:
+            if preset != ring["preset"]:
+                continue
+            for v in speeds:
+                pairs = sorted((r for r in rows if r["preset"] == preset and r["speed_kmh"] == v
+                                and r["spacing_m"] is not None), key=lambda r: r["spacing_m"])
+                sig = [r["pantographs"][1]["std"] for r in pairs]
+                minima = [pairs[k]["spacing_m"] for k in range(len(pairs))
+                          if (k == 0 or sig[k] < sig[k - 1]) and (k == len(pairs) - 1 or sig[k] < sig[k + 1])]
+                out.append(f"| {preset} | {ring['ringing_hz']:.2f} | {ring['span_fundamental_hz']:.2f} | {v:g} | "
+                           f"{v / 3.6 / ring['ringing_hz']:.0f} | {', '.join(f'{m:g}' for m in minima)} |")
+    return "\n".join(out)
 
 
 def table(rows: list[dict[str, Any]]) -> str:
@@ -103,10 +191,16 @@ def main() -> None:
     jobs = [(p, v, s) for p, speeds in CASES for v in speeds for s in (None, *SPACINGS)]
     with ProcessPoolExecutor(args.workers) as pool:
         rows = list(pool.map(run_case, *zip(*jobs)))
+        rings = list(pool.map(ringing, [p for p, _ in CASES], [speeds[0] for _, speeds in CASES]))
+    couplings = coupling()
     print(f"`{command_line(module_name(__file__))}`\n\n{machine_line()}\n")
-    print(table(rows))
+    print("Coupling of two contact points within one step, C_12/sqrt(C_11 C_22):\n")
+    print(coupling_table(couplings) + "\n")
+    print(table(rows) + "\n")
+    print("How the line rings after a passage, and the spacings that suit the trailing pantograph:\n")
+    print(ringing_table(rings, rows))
     figure(rows, args.figure)
-    write_json(args.json, module_name(__file__), {"rows": rows})
+    write_json(args.json, module_name(__file__), {"coupling": couplings, "rows": rows, "ringing": rings})
 
 
 if __name__ == "__main__":

@@ -72,10 +72,13 @@ def run_warnings(preset: Preset, section: tuple[float, float] | None = None) -> 
     the preset's own warnings, and a default section too short to leave out the start-up run-in."""
     out = preset.warnings()
     line, sim = preset.catenary.line, preset.simulation
-    start, end = sim.start_position, sim.start_position + sim.speed * preset.duration
-    if section is None and line.n_spans >= 6 and not _section(line.span_length, line.n_spans, start, end)[2]:
-        out.append(f"the run is too short to leave out the start-up transient ({RUN_IN_SPANS} spans after the "
-                   f"start at {start:g} m): the analysis section begins where the pantograph starts")
+    for k, offset in enumerate(preset.offsets):
+        first = sim.start_position - offset
+        start, end = max(first, 0.0), first + sim.speed * preset.duration
+        which = "the pantograph" if k == 0 else f"pantograph {k + 1}"
+        if section is None and line.n_spans >= 6 and not _section(line.span_length, line.n_spans, start, end)[2]:
+            out.append(f"the run is too short to leave out {which}'s start-up transient ({RUN_IN_SPANS} spans after "
+                       f"the start at {start:g} m): its analysis section begins where it starts")
     return out
 
 
@@ -157,16 +160,23 @@ def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[flo
     return per_support, float(uplift[:, inside].max()) if inside.any() else float("nan")
 
 
-def passage_uplift(support_x: np.ndarray, uplift: np.ndarray, position: np.ndarray, span_length: float
-                   ) -> np.ndarray:
-    """Per registration point the largest uplift (m) during one pantograph's passage: while the
-    pantograph at ``position`` is within half a span of it (NaN where it never is)."""
+def passage_uplift(support_x: np.ndarray, uplift: np.ndarray, positions: np.ndarray, index: int) -> np.ndarray:
+    """Per registration point the largest uplift (m) during pantograph ``index``'s passage: while it
+    is the pantograph nearest the support (``positions``: (nt, p), one column per pantograph; with
+    one pantograph, the whole run). NaN where it never is."""
     out = np.full(support_x.size, np.nan)
     for i, x in enumerate(support_x):
-        near = np.abs(position - x) <= 0.5 * span_length
-        if near.any():
-            out[i] = float(uplift[near, i].max())
+        distance = np.abs(positions - x)
+        mine = np.argmin(distance, axis=1) == index
+        if mine.any():
+            out[i] = float(uplift[mine, i].max())
     return out
+
+
+def line_start(position: np.ndarray) -> float:
+    """Where a pantograph's run over the line starts: its first position, or the line's start for
+    one that enters the line during the run (it starts up there as a leading one does)."""
+    return max(float(position[0]), 0.0)
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -178,7 +188,7 @@ def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_s
     """One block per pantograph (leading first): its offset behind the leading one, its analysis
     section (the default one of its own run over the line, unless ``section`` is given), the 0–20 Hz
     statistics of its contact force there, the largest uplift at a support of the section during its
-    passage, and its per-span statistics."""
+    passage (while it is the pantograph nearest the support), and its per-span statistics."""
     t = series["time"]
     positions = series.get("positions", series["position"][:, None])
     forces = series.get("contact_forces", series["contact_force"][:, None])
@@ -188,8 +198,8 @@ def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_s
     out = []
     for k in range(positions.shape[1]):
         x, f = positions[:, k], forces[:, k]
-        sec = section if section is not None else default_section(span_length, n_spans, float(x[0]), float(x[-1]))
-        passage = passage_uplift(sx, uplift, x, span_length)
+        sec = section if section is not None else default_section(span_length, n_spans, line_start(x), float(x[-1]))
+        passage = passage_uplift(sx, uplift, positions, k)
         inside = (sx >= sec[0]) & (sx <= sec[1]) & np.isfinite(passage)
         out.append({"index": k + 1, "offset_m": float(offsets[k]), "analysis_section_m": [float(sec[0]), float(sec[1])],
                     "contact_force": contact_statistics(t, x, f, sec, filtered[:, k]),
@@ -201,7 +211,8 @@ def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_s
 def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
             section: tuple[float, float] | None = None) -> dict[str, Any]:
     """Every statistic of a run from its series (the keys of timeseries.npz). The top-level
-    contact-force, uplift and span blocks are the leading pantograph's (as with one pantograph);
+    contact-force, uplift and span blocks are the leading pantograph's (as with one pantograph; the
+    uplift during its passage, which with one pantograph is the whole run);
     ``pantographs`` holds one block per pantograph (:func:`pantograph_statistics`), each over its own
     default section unless ``section`` is given; every support has its largest uplift over the run
     and during each pantograph's passage."""
@@ -209,12 +220,13 @@ def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
     pantographs = pantograph_statistics(series, span_length, n_spans, section)
     leading = pantographs[0]
     lo, hi = leading["analysis_section_m"]
-    per_support, uplift_max = support_uplift(series["support_x"], series["support_uplift"], (lo, hi))
+    per_support, _ = support_uplift(series["support_x"], series["support_uplift"], (lo, hi))
     positions = series.get("positions", x[:, None])
+    passages = [passage_uplift(series["support_x"], series["support_uplift"], positions, k)
+                for k in range(positions.shape[1])]
     for i, entry in enumerate(per_support):
-        passages = [passage_uplift(series["support_x"][i:i + 1], series["support_uplift"][:, i:i + 1],
-                                   positions[:, k], span_length)[0] for k in range(positions.shape[1])]
-        entry["uplift_max_per_passage"] = [_finite_or_none(u) for u in passages]
+        entry["uplift_max_per_passage"] = [_finite_or_none(p[i]) for p in passages]
+    uplift_max = leading["uplift_at_support_max"]
     droppers = dropper_statistics(t, series["dropper_force"], series["dropper_static_force"])
     for j, d in enumerate(droppers):
         d.update(span=int(series["dropper_span"][j]), index=int(series["dropper_index"][j]),

@@ -196,8 +196,9 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--kid", nargs="+", action="extend", metavar="N_PER_M",
                     help="spring dropper stiffnesses of the k_id study, N/m (default: 1e6,1.5e6,2.1e6,2.5e6,3e6)")
     st.add_argument("--duration", type=float, help="simulated time per case, s (default: the preset's)")
-    st.add_argument("--pantographs", type=int, default=1, metavar="N",
-                    help="raised pantographs, 1-4 (default: 1): dropper loads of every passage")
+    st.add_argument("--pantographs", type=int, metavar="N",
+                    help="raised pantographs, 1-4 (default: the preset's train, one pantograph): dropper loads of "
+                         "every passage")
     st.add_argument("--spacing", type=float, metavar="M",
                     help="distance between consecutive pantographs, m (default: the preset's train.spacing)")
     st.add_argument("--wohler-exponent", type=float, default=5.0,
@@ -257,6 +258,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     options = _solver_options(args)
     out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
     _check_build_dir(args.build_dir)
+    from master.run import check_run
+    check_run(preset, section=args.section)          # a mistake is the only line printed
     if not args.quiet:
         from master.analysis import run_warnings
         for warning in run_warnings(preset, args.section):

@@ -103,7 +103,8 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
                 axes[1].axvline(t[passes[0]], color=f"C{k + 1}", ls=("--", ":", "-.", "--")[k % 4], lw=1.0,
                                 label=f"{_which(pans[k])} passes" if count > 1 else "pantograph passes")
         axes[1].set(title=f"Uplift at the support at {sx[i]:.0f} m", xlabel="time (s)", ylabel="uplift (mm)")
-        axes[1].legend(fontsize=8)
+        if axes[1].get_legend_handles_labels()[0]:
+            axes[1].legend(fontsize=8)
         if count > 1:
             axes[0].legend(fontsize=8)
     axes[0].set(title="Maximum uplift at each support" + (" per passage" if count > 1 else ""),

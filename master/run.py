@@ -76,7 +76,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
         raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
                              f"must lie on the line [0, {line.length:g}] m")
     for k, offset in enumerate(preset.offsets):
-        lo, hi = start - offset, end - offset
+        lo, hi = max(start - offset, 0.0), end - offset
         which = "the pantograph" if k == 0 else f"pantograph {k + 1} ({offset:g} m behind the leading one)"
         if section is None:
             try:
@@ -84,10 +84,11 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
             except ParameterError as err:
                 if k == 0:
                     raise
+                travel = f"runs over {lo:.1f}–{hi:.1f} m only" if start - offset >= 0 else \
+                    f"enters the line and reaches {hi:.1f} m only"
                 raise ParameterError("train.spacing", preset.train.spacing,
-                                     f"{which} runs over {lo:.1f}–{hi:.1f} m only, which leaves it no analysis "
-                                     "section; lengthen the run (simulation.duration, start_position) or "
-                                     "shorten the spacing") from err
+                                     f"{which} {travel}, which leaves it no analysis section; lengthen the run "
+                                     "(simulation.duration, start_position) or shorten the spacing") from err
         elif section[1] < lo or section[0] > hi:
             raise ParameterError("section", f"{section[0]:g}:{section[1]:g}",
                                  f"{which} runs over {lo:g}–{hi:.1f} m only")

@@ -43,13 +43,14 @@ class TrainParams:
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_PANTOGRAPHS:
             raise ParameterError("pantographs", n, f"must be an integer from 1 to {MAX_PANTOGRAPHS}")
         gaps = self.gaps
-        if isinstance(self.spacing, tuple) and len(self.spacing) != n - 1:
+        if isinstance(self.spacing, tuple) and n > 1 and len(self.spacing) != n - 1:     # one pantograph: unused
             raise ParameterError("spacing", list(self.spacing), f"needs {n - 1} values, one per gap between "
                                  f"{n} pantographs (or one value for all)")
+        if not isinstance(self.spacing, tuple):
+            check_plausible("spacing", self.spacing, 1.0, 5000.0, "m")
         for i, gap in enumerate(gaps):
-            name = "spacing" if not isinstance(self.spacing, tuple) else f"spacing[{i}]"
-            check_plausible(name, gap, 1.0, 5000.0, "m")
-        if self.trailing and len(self.trailing) != n - 1:
+            check_plausible(f"spacing[{i}]", gap, 1.0, 5000.0, "m")
+        if self.trailing and n > 1 and len(self.trailing) != n - 1:
             raise ParameterError("trailing", f"{len(self.trailing)} tables",
                                  f"needs {n - 1} pantograph tables, one per trailing pantograph (or none)")
         if self.roof_motion is not None and not self.roof_motion.strip():
@@ -60,7 +61,7 @@ class TrainParams:
         """The distance between consecutive pantographs, m (leading to trailing)."""
         n = self.pantographs
         if isinstance(self.spacing, tuple):
-            return tuple(float(s) for s in self.spacing)
+            return tuple(float(s) for s in self.spacing)[:n - 1]
         return (float(self.spacing),) * (n - 1)
 
     @property
@@ -133,18 +134,20 @@ def load_roof_motion(source: str, pantographs: int) -> RoofMotion:
     if columns not in (1, pantographs):
         raise ParameterError(name, ", ".join(header), f"needs time_s and 1 or {pantographs} displacement columns "
                              f"(one per pantograph), got {columns}")
+    where = source if "\n" not in source else "CSV text"
+    for number, row in enumerate(body, start=2):
+        if len(row) != columns + 1:
+            raise ParameterError(name, where, f"row {number} has {len(row)} values; every row needs {columns + 1} "
+                                 f"(as the header: {', '.join(header)})")
     try:
         data = np.array([[float(c) for c in r] for r in body])
     except ValueError as err:
-        raise ParameterError(name, source if "\n" not in source else "CSV text", f"not numbers: {err}") from None
-    if data.ndim != 2 or data.shape[1] != columns + 1:
-        raise ParameterError(name, source if "\n" not in source else "CSV text",
-                             f"every row needs {columns + 1} values")
+        raise ParameterError(name, where, f"not numbers: {err}") from None
     if not np.isfinite(data).all():
-        raise ParameterError(name, source if "\n" not in source else "CSV text", "holds a value that is not finite")
+        raise ParameterError(name, where, "holds a value that is not finite")
     time = data[:, 0]
     if not np.all(np.diff(time) > 0):
-        raise ParameterError(name, source if "\n" not in source else "CSV text", "times must increase")
+        raise ParameterError(name, where, "times must increase")
     z = data[:, 1:]
     if np.abs(z).max() > 1.0:
         raise ParameterError(name, float(np.abs(z).max()), "a roof displacement above 1 m is not plausible")

@@ -74,6 +74,17 @@ class PantocatVehicle(Fmi2Slave):
             self.log(self._failed, Fmi2Status.error)
             return False
 
+    def _get_fmu_state(self):
+        state = super()._get_fmu_state()
+        state["_time"], state["_failed"] = self._time, self._failed     # the outputs follow from them
+        return state
+
+    def _set_fmu_state(self, state):
+        state = dict(state)
+        self._time = state.pop("_time", self._time)
+        self._failed = state.pop("_failed", self._failed)
+        super()._set_fmu_state(state)
+
     def do_step(self, current_time, step_size):
         if self._failed:
             self.log(f"refusing to step: {self._failed}", Fmi2Status.error)

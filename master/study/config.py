@@ -55,13 +55,14 @@ class StudyConfig:
     dropper_loads: bool = True
     #: raised pantographs and their spacing (m): the dropper loads of multiple traction, both passages
     #: counted; the contact-force figures are the leading pantograph's
-    pantographs: int = 1
+    pantographs: int | None = None          # None: the preset's train.pantographs
     spacing: float | None = None            # None: the preset's train.spacing
 
     @classmethod
     def create(cls, preset: str = "seed-350", speeds: Iterable[float] = SPEEDS, k_id: Iterable[float] = K_ID,
                duration: float | None = None, exponent: float = fatigue.DEFAULT_EXPONENT,
-               dropper_loads: bool = True, pantographs: int = 1, spacing: float | None = None) -> StudyConfig:
+               dropper_loads: bool = True, pantographs: int | None = None,
+               spacing: float | None = None) -> StudyConfig:
         """A configuration with ``speeds`` and ``k_id`` as floats, sorted, repeats dropped."""
         return cls(preset, tuple(sorted({float(v) for v in speeds})), tuple(sorted({float(k) for k in k_id})),
                    duration, exponent, dropper_loads, pantographs, spacing)
@@ -89,7 +90,7 @@ class StudyConfig:
                 raise
             line, sim = preset.catenary.line, preset.simulation
             need = (SPAN + 0.5) * line.span_length
-            end = sim.start_position + sim.speed * preset.duration
+            end = sim.start_position - preset.offsets[-1] + sim.speed * preset.duration   # the last pantograph
             if len(line.dropper_positions) < 4:
                 raise ParameterError("catenary.line.dropper_positions", list(line.dropper_positions),
                                      "the study needs at least four droppers per span (the paper's line has five)")
@@ -99,7 +100,8 @@ class StudyConfig:
                                      "and the one after it, from the start of span 1 or 2")
             if end < need:
                 raise ParameterError("duration", preset.duration,
-                                     f"at {sim.speed_kmh:g} km/h the pantograph stops at {end:.0f} m; the study needs "
+                                     f"at {sim.speed_kmh:g} km/h the (last) pantograph stops at {end:.0f} m; the study "
+                                     "needs "
                                      f"it to reach {need:.0f} m (half a span past span {SPAN})")
             check_case(case)
 
@@ -114,7 +116,7 @@ class StudyConfig:
         common: dict[str, Any] = dict(DROPPER_LOADS) if self.dropper_loads else {}
         if self.duration is not None:
             common["simulation.duration"] = self.duration
-        if self.pantographs != 1:
+        if self.pantographs is not None:
             common["train.pantographs"] = self.pantographs
         if self.spacing is not None:
             common["train.spacing"] = self.spacing

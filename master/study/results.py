@@ -153,9 +153,10 @@ class Run:
                             raw_pointwise_vs_rod_pct=pointwise(raw, raw_ref, window))
 
     def passage(self, column: int) -> np.ndarray:
-        """The samples while the pantograph is within one span of dropper ``column``."""
+        """The samples while a pantograph (any of them) is within one span of dropper ``column``."""
         s = self.folder.series
-        return np.abs(s["position"] - s["dropper_x"][column]) <= self.folder.span_length
+        positions = s.get("positions", s["position"][:, None])
+        return (np.abs(positions - s["dropper_x"][column]) <= self.folder.span_length).any(axis=1)
 
     def _stats(self, index: int, span: int) -> tuple[float, float, float, float]:
         """Mean, max and min of the 0–20 Hz force, and the raw (unfiltered) maximum."""
@@ -483,7 +484,9 @@ def _fatigue_by_position(cfg: StudyConfig, base: Mapping[tuple[Model, float], Ru
     for v in cfg.speeds:
         run = base[("rod", v)]
         lo = run.folder.summary["analysis_section_m"][0]
-        hi = float(run.folder.series["position"][-1]) - TAIL_SPANS * run.folder.span_length
+        series = run.folder.series
+        last = series.get("positions", series["position"][:, None])[-1].min()      # the last pantograph's
+        hi = float(last) - TAIL_SPANS * run.folder.span_length
         out[v] = PositionFatigue(
             {m: {i: mean_or_nan([d.equivalent_range for d in fat[v][m].values() if d.index == i and lo <= d.x <= hi])
                  for i in range(1, n_droppers + 1)} for m in MODELS}, from_m=lo, to_m=hi)

@@ -206,7 +206,7 @@ class StepperBase:
         af = self.coef.alpha_f
         if af:
             self._scatter_corrections(rhs, self.lam, af)
-            if self.load_dofs.size <= 4:
+            if self.contacts == 1:
                 rhs[self.load_dofs] += af * self.load_values   # the four DOFs of one element: distinct
             else:
                 np.add.at(rhs, self.load_dofs, af * self.load_values)   # two contacts may share a DOF

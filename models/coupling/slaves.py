@@ -100,6 +100,7 @@ class CatenarySlave:
         self.predicted_heights = np.zeros(self.contacts)
         self.wire_compliances = np.zeros(self.contacts)
         self.max_cross_compliance = 0.0
+        self._outputs: tuple[WireSignals, ...] | None = None
 
     # ---- life cycle -----------------------------------------------------------------------------
     def initialize(self, *, positions: Sequence[float], speed: float, heads: Sequence[StaticHead | None] | None
@@ -142,6 +143,7 @@ class CatenarySlave:
 
     def _prepare(self) -> None:
         """Predict the next internal step (positions advanced by one internal step)."""
+        self._outputs = None
         length = self.model.length
         nxt = [on_line(p + self.speed * self.dt, length) for p in self.positions]
         self._next = self.stepper.predict(nxt)
@@ -204,11 +206,13 @@ class CatenarySlave:
         return self.step_index * self.dt
 
     def outputs(self) -> tuple[WireSignals, ...]:
-        """One record per port."""
-        st = self.stepper
-        return tuple(WireSignals(float(st.wire_heights[i]), float(st.wire_velocities[i]),
-                                 float(self.predicted_heights[i]), float(self.wire_compliances[i]))
-                     for i in range(self.contacts))
+        """One record per port (made once per communication point: the FMU reads them one by one)."""
+        if self._outputs is None:
+            st = self.stepper
+            self._outputs = tuple(WireSignals(float(st.wire_heights[i]), float(st.wire_velocities[i]),
+                                              float(self.predicted_heights[i]), float(self.wire_compliances[i]))
+                                  for i in range(self.contacts))
+        return self._outputs
 
     @property
     def wire_height(self) -> float:
@@ -254,6 +258,7 @@ class CatenarySlave:
         self.predicted_heights = state["predicted_heights"].copy()
         self.wire_compliances = state["wire_compliances"].copy()
         self._next = None            # the prediction belongs to another state
+        self._outputs = None
 
     def write_fields(self, folder: str | Path) -> Path:
         """Write every internal step's record (:class:`~models.coupling.record.CatenaryProbe`) to

@@ -2,6 +2,7 @@
 files, and its TOML writer."""
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -132,11 +133,25 @@ class Preset:
         return step_count(travel / sim.speed, sim.time_step) * sim.time_step
 
     def replace(self, **dotted: Any) -> Preset:
-        """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``."""
-        out = self
+        """A copy with parameters changed by dotted name: ``replace(**{"simulation.speed_kmh": 300})``.
+        Several changes are applied together and the result checked once, so that changes valid only
+        together (``train.pantographs`` with a ``train.spacing`` list, or with a longer
+        ``simulation.duration``) can be made in one call, in any order."""
+        if len(dotted) == 1:
+            ((key, value),) = dotted.items()
+            return replace_path(self, key, value)
+        data = self.to_dict()
         for key, value in dotted.items():
-            out = replace_path(out, key, value)
-        return out
+            try:
+                _lookup(self, key)
+            except AttributeError:
+                raise ParameterError(key, value, "unknown parameter") from None
+            *parents, last = key.split(".")
+            table = data
+            for part in parents:
+                table = table.setdefault(part, {})
+            table[last] = _plain(value)
+        return from_mapping(Preset, data)
 
     def warnings(self) -> list[str]:
         """What is legal but unusual in this preset (printed before a run, kept in summary.json)."""
@@ -209,6 +224,15 @@ def _flat(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[f"{prefix}{key}"] = value
     return out
+
+
+def _plain(value: Any) -> Any:
+    """A value as a preset's mapping holds it (records as tables, tuples as lists)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return to_mapping(value)
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _lookup(record: Any, dotted: str) -> Any:

@@ -155,3 +155,40 @@ def test_a_roof_motion_file_is_checked_before_the_run(tmp_path):
         check_run(preset)
     with pytest.raises(ParameterError, match="no such file"):
         check_run(preset.replace(**{"train.roof_motion": str(tmp_path / "missing.csv")}))
+
+
+def test_changes_that_hold_only_together_are_made_in_one_call():
+    """``--pantographs 3 --spacing 150`` on a preset of two pantographs with a per-gap list, and a
+    longer run that only a shorter train keeps on the line: applied together, in any order."""
+    two = load_preset("seed-350").replace(**{"train.pantographs": 2, "train.spacing": [100.0]})
+    assert two.replace(**{"train.pantographs": 3, "train.spacing": 150.0}).offsets == (0.0, 150.0, 300.0)
+    long = {"simulation.duration": 9.0, "train.pantographs": 1}
+    assert two.replace(**long).duration == two.replace(**dict(reversed(long.items()))).duration == 9.0
+    with pytest.raises(ParameterError, match="train.spacng"):
+        two.replace(**{"train.pantographs": 3, "train.spacng": 150.0})
+    with pytest.raises(ParameterError, match=r"train.spacing\[1\]"):
+        two.replace(**{"train.pantographs": 3, "train.spacing": [100.0, -2.0]})
+
+
+def test_statistics_per_pantograph_each_over_its_own_run_over_the_line():
+    """A trailing pantograph that enters the line starts up there as the leading one does: its
+    default section leaves out the same run-in from the line's start; the uplift at a support
+    belongs to the pantograph nearest it at the time (with one pantograph: the whole run)."""
+    from master.analysis import analyze
+    preset = short_line(spans=8, **{**CASE, "simulation.start_position": 0.0, "simulation.duration": None,
+                                    "train.pantographs": 2, "train.spacing": 100.0})
+    res = MonolithicSolver(preset).run()
+    line = preset.catenary.line
+    summary = analyze(res.series(), line.span_length, line.n_spans)
+    lead, trail = summary["pantographs"]
+    assert lead["analysis_section_m"] == trail["analysis_section_m"] == [3 * line.span_length,
+                                                                         line.length - 2 * line.span_length]
+    assert summary["uplift_at_support_max"] == lead["uplift_at_support_max"]
+    for k, block in enumerate(summary["pantographs"]):
+        nearest = np.argmin(np.abs(res.positions[:, :, None] - res.layout.support_x[None, None, :]), axis=1) == k
+        inside = (res.layout.support_x >= block["analysis_section_m"][0]) & \
+            (res.layout.support_x <= block["analysis_section_m"][1])
+        expected = max(res.support_uplift[nearest[:, i], i].max() for i in np.flatnonzero(inside))
+        assert block["uplift_at_support_max"] == pytest.approx(expected, rel=1e-12)
+        assert [s["uplift_max_per_passage"][k] for s in summary["supports"]] == pytest.approx(
+            [res.support_uplift[nearest[:, i], i].max() for i in range(res.layout.support_x.size)], rel=1e-12)

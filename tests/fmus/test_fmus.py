@@ -409,3 +409,17 @@ def test_fmus_run_in_a_host_with_its_own_models_package(fmus, tmp_path):
     heights = [float(line.split()[1]) for line in proc.stdout.splitlines() if line.startswith("wire")]
     assert len(heights) == 2 and heights[0] == heights[1] and np.isfinite(heights[0])
     assert "models is still the host's: True" in proc.stdout
+
+
+def test_the_vehicle_fmu_restores_its_time_with_its_state(fmus):
+    """The vehicle's outputs follow from the time of the communication point: a state saved at
+    t = 1 s and restored after a step to 2 s gives the positions of 1 s again."""
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        fmu.setup({"start_position": 100.0, "speed": 10.0, "pantographs": 2, "offset_2": 50.0})
+        assert fmu.get_reals(["position", "position_2"]) == [100.0, 50.0]      # already during initialization
+        fmu.do_step(0.0, 1.0)
+        saved = fmu.get_state()
+        fmu.do_step(1.0, 1.0)
+        assert fmu.get_reals(["position", "position_2"]) == [120.0, 70.0]
+        fmu.set_state(saved)
+        assert fmu.get_reals(["position", "position_2"]) == [110.0, 60.0]

@@ -84,6 +84,32 @@ def coupling_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+#: the damping check: seed-350 at 350 km/h, a spacing the trailing pantograph likes and one it does
+#: not, under the preset's Rayleigh α and larger ones
+DAMPING_CASE = ("seed-350", 350.0, (175.0, 200.0), (0.0125, 0.1, 0.4))
+
+
+def damped_case(alpha: float, spacing: float) -> dict[str, Any]:
+    """Leading and trailing σ of the damping check with Rayleigh ``alpha`` (1/s)."""
+    from master.results import summarize
+    from models.coupling.monolithic import MonolithicSolver
+    from models.presets import load_preset
+    name, speed, _, _ = DAMPING_CASE
+    preset = load_preset(name).replace(**{"simulation.speed_kmh": speed, "simulation.duration": None,
+                                          "train.pantographs": 2, "train.spacing": spacing,
+                                          "catenary.damping.rayleigh_alpha": alpha})
+    blocks = summarize(MonolithicSolver(preset).run())["pantographs"]
+    return {"rayleigh_alpha": alpha, "spacing_m": spacing, "std_leading": blocks[0]["contact_force"]["std"],
+            "std_trailing": blocks[1]["contact_force"]["std"]}
+
+
+def damping_table(rows: list[dict[str, Any]]) -> str:
+    out = ["| Rayleigh α (1/s) | spacing (m) | σ leading (N) | σ trailing (N) |", "|---|---|---|---|"]
+    out += [f"| {r['rayleigh_alpha']:g} | {r['spacing_m']:g} | {r['std_leading']:.1f} | {r['std_trailing']:.1f} |"
+            for r in rows]
+    return "\n".join(out)
+
+
 def ringing(preset_name: str, speed: float) -> dict[str, Any]:
     """How the line rings after a passage: the dominant frequency (0.3–5 Hz) of the contact wire's
     uplift at the third interior support once one pantograph is a span past it, against the span's
@@ -127,6 +153,26 @@ def ringing_table(rings: list[dict[str, Any]], rows: list[dict[str, Any]]) -> st
                           if (k == 0 or sig[k] < sig[k - 1]) and (k == len(pairs) - 1 or sig[k] < sig[k + 1])]
                 out.append(f"| {preset} | {ring['ringing_hz']:.2f} | {ring['span_fundamental_hz']:.2f} | {v:g} | "
                            f"{v / 3.6 / ring['ringing_hz']:.0f} | {', '.join(f'{m:g}' for m in minima)} |")
+    return "\n".join(out)
+
+
+def compact_table(rows: list[dict[str, Any]], preset: str) -> str:
+    """One line's results, one row per spacing: for each speed the σ of the leading and of the
+    trailing pantograph, the trailing one's maximum and contact loss (first row: one pantograph)."""
+    speeds = next(v for p, v in CASES if p == preset)
+    head = "| spacing (m) | " + " | ".join(f"{v:g} km/h: σ lead / σ trail / max trail (N), loss trail (%)"
+                                          for v in speeds) + " |"
+    out = [head, "|---|" + "---|" * len(speeds)]
+    for spacing in (None, *SPACINGS):
+        cells = []
+        for v in speeds:
+            r = next(r for r in rows if r["preset"] == preset and r["speed_kmh"] == v and r["spacing_m"] == spacing)
+            p = r["pantographs"]
+            if spacing is None:
+                cells.append(f"{p[0]['std']:.1f} (one pantograph, max {p[0]['max']:.0f})")
+            else:
+                cells.append(f"{p[0]['std']:.1f} / **{p[1]['std']:.1f}** / {p[1]['max']:.0f}, {p[1]['loss_pct']:.2f}")
+        out.append(f"| {'one' if spacing is None else f'{spacing:g}'} | " + " | ".join(cells) + " |")
     return "\n".join(out)
 
 
@@ -187,20 +233,42 @@ def main() -> None:
     ap = parser(__doc__)
     ap.add_argument("--figure", type=Path, default=Path("docs") / "multiple.png", help="figure to write")
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
+    ap.add_argument("--from-json", type=Path, metavar="FILE",
+                    help="print the tables and draw the figure of an earlier run's --json FILE (no simulation)")
+    ap.add_argument("--damping", action="store_true",
+                    help="run only the damping check (seed-350, 350 km/h, two spacings, three Rayleigh α)")
     args = ap.parse_args()
-    jobs = [(p, v, s) for p, speeds in CASES for v in speeds for s in (None, *SPACINGS)]
-    with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(run_case, *zip(*jobs)))
-        rings = list(pool.map(ringing, [p for p, _ in CASES], [speeds[0] for _, speeds in CASES]))
-    couplings = coupling()
-    print(f"`{command_line(module_name(__file__))}`\n\n{machine_line()}\n")
+    if args.damping:
+        _, _, spacings, alphas = DAMPING_CASE
+        jobs = [(a, sp) for a in alphas for sp in spacings]
+        with ProcessPoolExecutor(args.workers) as pool:
+            damped = list(pool.map(damped_case, *zip(*jobs)))
+        print(f"`{command_line(module_name(__file__))}`\n\n{machine_line()}\n\n{damping_table(damped)}")
+        write_json(args.json, module_name(__file__), {"damping": damped})
+        return
+    if args.from_json:
+        import json
+        done = json.loads(args.from_json.read_text(encoding="utf-8"))
+        print(f"`{done['command']}` ({done['date']})\n")
+        rows, rings, couplings = (done["results"][k] for k in ("rows", "ringing", "coupling"))
+    else:
+        jobs = [(p, v, s) for p, speeds in CASES for v in speeds for s in (None, *SPACINGS)]
+        with ProcessPoolExecutor(args.workers) as pool:
+            rows = list(pool.map(run_case, *zip(*jobs)))
+            rings = list(pool.map(ringing, [p for p, _ in CASES], [speeds[0] for _, speeds in CASES]))
+        couplings = coupling()
+        print(f"`{command_line(module_name(__file__))}`\n")
+    print(f"{machine_line()}\n")
+    for preset, _ in CASES:
+        print(f"{preset}:\n\n{compact_table(rows, preset)}\n")
     print("Coupling of two contact points within one step, C_12/sqrt(C_11 C_22):\n")
     print(coupling_table(couplings) + "\n")
     print(table(rows) + "\n")
     print("How the line rings after a passage, and the spacings that suit the trailing pantograph:\n")
     print(ringing_table(rings, rows))
     figure(rows, args.figure)
-    write_json(args.json, module_name(__file__), {"coupling": couplings, "rows": rows, "ringing": rings})
+    if not args.from_json:
+        write_json(args.json, module_name(__file__), {"coupling": couplings, "rows": rows, "ringing": rings})
 
 
 if __name__ == "__main__":

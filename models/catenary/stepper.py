@@ -85,14 +85,9 @@ class StepPrediction(NamedTuple):
     contacts: tuple[ContactPoint, ...]
     ng: np.ndarray
     q: np.ndarray
-
-    @property
-    def positions(self) -> tuple[float, ...]:
-        return tuple(c.position for c in self.contacts)
-
-    @property
-    def wire_free(self) -> np.ndarray:
-        return np.array([c.wire_free for c in self.contacts])
+    #: each contact point's position and ``wire_free``, as the contacts hold them
+    positions: tuple[float, ...]
+    wire_free: np.ndarray
 
 
 class HeadStep(NamedTuple):
@@ -445,10 +440,22 @@ class CatenaryStepper(StepperBase):
         Each contact point's ``wire_free`` is the contact wire height there (m, above its support
         height) if the contact forces at t_{n+1} were zero and the piecewise-linear elements kept
         their state; ``w·ng`` the rise of the heights per newton of upward contact force (m/N)."""
-        self._check_count(positions, "positions")
-        x_free = self._solve(self._known_rhs())
-        points, blocks = zip(*(self._contact(i, p, x_free) for i, p in enumerate(positions)), strict=True)
         k = self.contacts
+        if len(positions) != k:
+            self._check_count(positions, "positions")
+        x_free = self._solve(self._known_rhs())
+        ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
+        q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
+             + self._kappa_nl * self._ext_nl(x_free)) / self._kt
+        if k == 1:
+            point, block = self._contact(0, positions[0], x_free)
+            ng = np.array([[float(point.shape @ block @ point.shape)]])
+            return StepPrediction(x_free, (point,), ng, q, (point.position,), np.array([point.wire_free]))
+        points, blocks = [], []
+        for i, position in enumerate(positions):
+            point, block = self._contact(i, position, x_free)
+            points.append(point)
+            blocks.append(block)
         ng = np.empty((k, k))
         for i, (pi, block) in enumerate(zip(points, blocks, strict=True)):
             ng[i, i] = float(pi.shape @ block @ pi.shape)
@@ -457,14 +464,12 @@ class CatenaryStepper(StepperBase):
                 # N_j·K_eff⁻¹·N_iᵀ from contact i's influence rows at contact j's DOFs (zero off the line)
                 cross = float(pi.shape @ np.where(pj.dofs >= 0, pi.g4t[:, np.maximum(pj.dofs, 0)], 0.0) @ pj.shape)
                 ng[i, j] = ng[j, i] = cross
-        ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
-        q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
-             + self._kappa_nl * self._ext_nl(x_free)) / self._kt
-        return StepPrediction(x_free, points, ng, q)
+        return StepPrediction(x_free, tuple(points), ng, q, tuple(c.position for c in points),
+                              np.array([c.wire_free for c in points]))
 
     def _feasible(self, q: np.ndarray) -> bool:
         """Whether every switching element stays in its loaded state at offsets ``q``."""
-        return q.size == 0 or bool(np.all(q >= -1e-12 * max(1.0, float(np.abs(q).max()))))
+        return q.size == 0 or bool(q.min() >= -1e-12 * max(1.0, float(np.abs(q).max())))
 
     def solve_penalty(self, prediction: StepPrediction, heads: Sequence[HeadStep]) -> np.ndarray:
         """Finish the step with the penalty contacts solved implicitly against the pantograph
@@ -504,6 +509,8 @@ class CatenaryStepper(StepperBase):
         return self._complete(p, z[:m], z[m:].copy())
 
     def _element_offsets(self, p: StepPrediction, forces: Floats) -> np.ndarray:
+        if self.contacts == 1:
+            return p.q + p.contacts[0].btg * float(forces[0])
         q = p.q
         for point, force in zip(p.contacts, forces, strict=True):
             if force:
@@ -517,13 +524,13 @@ class CatenaryStepper(StepperBase):
         forces is kept). Returns (z0, C) in m and m/N (C is c × c, symmetric); leaves the
         prediction untaken."""
         p = prediction
-        self._check_count(force_guess, "forces")
+        if len(force_guess) != self.contacts:
+            self._check_count(force_guess, "forces")
         m = self.nonlinear.size
         guess = np.asarray(force_guess, float)
         q = self._element_offsets(p, guess)
         if not self._active[:m].any() and self._feasible(q):
-            compliance = self.w * p.ng                   # every element stays in its loaded state
-            return p.wire_free, compliance
+            return p.wire_free, self.w * p.ng            # every element stays in its loaded state
         z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         idx = np.flatnonzero(act)
         slope = p.ng.copy()
@@ -540,7 +547,8 @@ class CatenaryStepper(StepperBase):
         """Finish the step with given upward contact forces at t_{n+1} (N, one per contact point;
         that of a point off the line is not applied)."""
         p = prediction
-        self._check_count(forces, "forces")
+        if len(forces) != self.contacts:
+            self._check_count(forces, "forces")
         m = self.nonlinear.size
         f = np.array(forces, float)
         z, act = solve_lcp(self._lcp[:m, :m], self._element_offsets(p, f), self._active[:m])
@@ -563,10 +571,12 @@ class CatenaryStepper(StepperBase):
             lam = self.lam
         if self.contacts == 1:
             point = p.contacts[0]
-            load_dofs, load_values = point.load_dofs, point.shape_kept * forces[0]
-        else:
-            load_dofs = np.concatenate([c.load_dofs for c in p.contacts])
-            load_values = np.concatenate([c.shape_kept * f for c, f in zip(p.contacts, forces, strict=True)])
+            self._finish(x_new, lam, forces, point.load_dofs, point.shape_kept * forces[0])
+            self.wire_heights = np.array([point.wire_static + float(point.shape_kept @ x_new[point.load_dofs])])
+            self.wire_velocities = np.array([float(point.shape_kept @ self.v[point.load_dofs])])
+            return forces
+        load_dofs = np.concatenate([c.load_dofs for c in p.contacts])
+        load_values = np.concatenate([c.shape_kept * f for c, f in zip(p.contacts, forces, strict=True)])
         self._finish(x_new, lam, forces, load_dofs, load_values)
         v = self.v
         self.wire_heights = np.array([c.wire_static + float(c.shape_kept @ x_new[c.load_dofs]) for c in p.contacts])

@@ -92,9 +92,10 @@ class CatenarySlave:
         self.monitored = np.flatnonzero(st.dropper_span == monitor_span - 1)
         self._reg_x = self.probe.layout.support_x
         self.step_index = 0
-        self.positions = np.array(preset.start_positions())
+        #: each pantograph's position (m) and contact force (N) at the current time (plain floats)
+        self.positions: list[float] = list(preset.start_positions())
         self.speed = sim.speed
-        self.forces = np.zeros(self.contacts)
+        self.forces: list[float] = [0.0] * self.contacts
         #: the prediction of the next internal step made at the last communication point
         self._next: StepPrediction | None = None
         self.predicted_heights = np.zeros(self.contacts)
@@ -112,18 +113,18 @@ class CatenarySlave:
             raise SlaveError(f"{len(positions)} positions given for {self.contacts} contact ports")
         for i, position in enumerate(positions):
             self._check_position(i, position)
-        self.positions, self.speed = np.array(positions, float), float(speed)
+        self.positions, self.speed = [float(p) for p in positions], float(speed)
         heads = [None] * self.contacts if heads is None else list(heads)
         if len(heads) != self.contacts:
             raise SlaveError(f"{len(heads)} pantograph heads given for {self.contacts} contact ports")
-        x, lam, forces = static_equilibrium(self.model, list(self.positions), heads)
-        self.stepper.set_static_state(x, lam, forces, list(self.positions))
-        self.forces = np.array(forces, float)
+        x, lam, forces = static_equilibrium(self.model, self.positions, heads)
+        self.stepper.set_static_state(x, lam, forces, self.positions)
+        self.forces = [float(f) for f in forces]
         self.step_index = 0
         self.probe.recorder.truncate(0)
         self.probe.record(self.stepper, 0.0, self.positions)
         self._prepare()
-        return self.forces.copy()
+        return np.array(self.forces)
 
     @property
     def position(self) -> float:
@@ -148,12 +149,12 @@ class CatenarySlave:
         nxt = [on_line(p + self.speed * self.dt, length) for p in self.positions]
         self._next = self.stepper.predict(nxt)
         z0, c = self.stepper.affine_response(self._next, self.forces)
-        self.wire_compliances = np.diag(c).copy()
+        self.wire_compliances = c.diagonal().copy()
         if self.contacts == 1:
             self.predicted_heights = z0
             return
         cross = c - np.diag(self.wire_compliances)
-        self.predicted_heights = z0 + cross @ self.forces
+        self.predicted_heights = z0 + cross @ np.array(self.forces)
         scale = np.sqrt(np.outer(self.wire_compliances, self.wire_compliances))
         ratio = np.abs(cross)[scale > 0] / scale[scale > 0]
         if ratio.size:
@@ -168,14 +169,14 @@ class CatenarySlave:
         if not math.isfinite(speed):
             raise SlaveError(f"speed = {speed!r} m/s: must be finite")
         length = self.model.length
-        starts = np.empty(self.contacts)
-        forces = np.empty(self.contacts)
+        starts: list[float] = []
+        forces: list[float] = []
         for i, port in enumerate(inputs):
             force = port.contact_force
-            name = port_name("contact_force", i)
-            if not math.isfinite(force):
-                raise SlaveError(f"{name} = {force!r} N: must be finite")
-            if not 0.0 <= force <= MAX_CONTACT_FORCE:
+            if not 0.0 <= force <= MAX_CONTACT_FORCE:           # NaN fails too
+                name = port_name("contact_force", i)
+                if not math.isfinite(force):
+                    raise SlaveError(f"{name} = {force!r} N: must be finite")
                 raise SlaveError(f"{name} = {force!r} N: an upward force of at most {MAX_CONTACT_FORCE:g} N "
                                  "is expected")
             position = on_line(port.position, length)
@@ -186,17 +187,19 @@ class CatenarySlave:
                                  "simulation.start_position less their train offsets; the position inputs must "
                                  "follow on from there)")
             self._check_position(i, on_line(position + speed * step, length))
-            starts[i], forces[i] = position, force
+            starts.append(float(position))
+            forces.append(float(force))
         for j in range(k):
             xp = [on_line(p + speed * (j + 1) * self.dt, length) for p in starts]
             prediction = self._next
-            if prediction is None or any(abs(a - b) > 1e-9 for a, b in zip(prediction.positions, xp, strict=True)):
+            if prediction is None or (prediction.positions != tuple(xp) and any(
+                    abs(a - b) > 1e-9 for a, b in zip(prediction.positions, xp, strict=True))):
                 prediction = self.stepper.predict(xp)   # else the prediction of _prepare() is this step's
             self._next = None
             self.stepper.solve_force(prediction, forces)
             self.step_index += 1
             self.probe.record(self.stepper, self.step_index * self.dt, xp)
-        self.positions = np.array([on_line(p + speed * step, length) for p in starts])
+        self.positions = [on_line(p + speed * step, length) for p in starts]
         self.speed, self.forces = float(speed), forces
         self._prepare()
 
@@ -240,7 +243,7 @@ class CatenarySlave:
     # ---- state ----------------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         return {"stepper": self.stepper.get_state(), "step_index": self.step_index,
-                "positions": self.positions.copy(), "speed": self.speed, "forces": self.forces.copy(),
+                "positions": list(self.positions), "speed": self.speed, "forces": list(self.forces),
                 "n_fields": len(self.probe.recorder), "predicted_heights": self.predicted_heights.copy(),
                 "wire_compliances": self.wire_compliances.copy()}
 
@@ -252,8 +255,8 @@ class CatenarySlave:
                              f"only {len(self.probe.recorder)} steps")
         self.stepper.restore(state["stepper"])
         self.step_index = state["step_index"]
-        self.positions, self.speed = state["positions"].copy(), state["speed"]
-        self.forces = state["forces"].copy()
+        self.positions, self.speed = list(state["positions"]), state["speed"]
+        self.forces = list(state["forces"])
         self.probe.recorder.truncate(state["n_fields"])
         self.predicted_heights = state["predicted_heights"].copy()
         self.wire_compliances = state["wire_compliances"].copy()

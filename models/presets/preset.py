@@ -140,8 +140,13 @@ class Preset:
         if len(dotted) == 1:
             ((key, value),) = dotted.items()
             return replace_path(self, key, value)
+        return self._changed(dotted)
+
+    def _changed(self, changes: dict[str, Any]) -> Preset:
+        """A copy with every change (dotted name -> value) made at once and the result validated
+        once; unknown names are refused."""
         data = self.to_dict()
-        for key, value in dotted.items():
+        for key, value in changes.items():
             try:
                 _lookup(self, key)
             except AttributeError:
@@ -173,19 +178,7 @@ class Preset:
         """A copy changed by ``name = value`` TOML lines with dotted names (the FMUs' ``overrides``
         parameter), e.g. ``simulation.dropper_model = "beam"``; unknown names are refused. The
         changes are applied together and the result validated once, so their order is free."""
-        changes = parse_overrides(text)
-        data = self.to_dict()
-        for name, value in changes.items():
-            try:
-                _lookup(self, name)
-            except AttributeError:
-                raise ParameterError(name, value, "unknown parameter") from None
-            *parents, last = name.split(".")
-            table = data
-            for part in parents:
-                table = table.setdefault(part, {})
-            table[last] = value
-        return from_mapping(Preset, data)
+        return self._changed(parse_overrides(text))
 
     def overrides_from(self, base: Preset) -> str | None:
         """The ``overrides`` text that turns ``base`` into this preset (None when a value set in

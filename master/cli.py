@@ -256,7 +256,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
     options = _solver_options(args)
-    out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}"
+    train = preset.train
+    gaps = sorted(set(train.gaps))
+    spacing = "" if train.pantographs == 1 else f"-{train.pantographs}pan-{'-'.join(f'{g:g}' for g in gaps)}m"
+    out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}{spacing}"
     _check_build_dir(args.build_dir)
     from master.run import check_run
     check_run(preset, section=args.section)          # a mistake is the only line printed

@@ -84,8 +84,9 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
             except ParameterError as err:
                 if k == 0:
                     raise
-                travel = f"runs over {lo:.1f}–{hi:.1f} m only" if start - offset >= 0 else \
-                    f"enters the line and reaches {hi:.1f} m only"
+                travel = (f"runs over {lo:.1f}–{hi:.1f} m only" if start - offset >= 0 else
+                          f"enters the line and reaches {hi:.1f} m only" if hi > 0 else
+                          f"does not reach the line (it ends the run at {hi:.1f} m)")
                 raise ParameterError("train.spacing", preset.train.spacing,
                                      f"{which} {travel}, which leaves it no analysis section; lengthen the run "
                                      "(simulation.duration, start_position) or shorten the spacing") from err

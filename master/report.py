@@ -46,8 +46,18 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     forces = s.get("contact_forces", f[:, None])
     pans = _pantographs(summ)
     count = positions.shape[1]
-    fig, axes = plt.subplots(count, 1, figsize=(11, 4 if count == 1 else 2.9 * count), squeeze=False, sharex=True)
-    for k, ax in enumerate(axes[:, 0]):
+    irregular = "contact_irregularity" in s and bool(np.any(s["contact_irregularity"]))
+    rows = count + irregular
+    heights = [1.0] * count + ([0.45] if irregular else [])
+    fig, axes = plt.subplots(rows, 1, figsize=(11, (4 if count == 1 else 2.9 * count) + 1.6 * irregular),
+                             squeeze=False, sharex=True, gridspec_kw={"height_ratios": heights})
+    if irregular:                                     # the contact wire's irregularity under the forces
+        ax = axes[-1, 0]
+        ax.plot(s["station_x"], 1000 * s["contact_irregularity"], lw=0.9, color="C5")
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set(ylabel="irregularity (mm)")
+        ax.set_title("Contact wire deviation from its design height", fontsize=10)
+    for k, ax in enumerate(axes[:count, 0]):
         on = positions[:, k] >= 0.0                   # a trailing pantograph not yet on the line is left out
         p_lo, p_hi = pans[k]["analysis_section_m"]
         mean = pans[k]["contact_force"]["mean"]

@@ -37,7 +37,9 @@ def case_inputs(result: RunResult, extra: dict[str, Any] | None = None) -> dict[
     preset, sim = result.preset, result.preset.simulation
     return {"preset": preset.name, "dropper_model": sim.dropper_model, "speed_kmh": sim.speed_kmh,
             "duration_s": preset.duration, "time_step_s": sim.time_step, "pantographs": preset.train.pantographs,
-            "pantograph_offsets_m": list(preset.offsets), **result.info.inputs(), **(extra or {})}
+            "pantograph_offsets_m": list(preset.offsets),
+            "contact_irregularity_rms_m": float(np.sqrt(np.mean(result.layout.contact_irregularity ** 2))),
+            **result.info.inputs(), **(extra or {})}
 
 
 def summarize(result: RunResult, *, section: tuple[float, float] | None = None,

@@ -14,8 +14,8 @@ class Stations:
 
     x: positions, m, shape (ns,); support: station index of each support, shape (n_spans + 1,);
     dropper: station index of each dropper, shape (nd,); dropper_span, dropper_index: the span
-    (0-based) and the position in its span (0-based) of each dropper; design_height: contact wire
-    design offset from its support height (minus the presag), m, shape (ns,).
+    (0-based) and the position in its span (0-based) of each dropper; design_offset: contact wire
+    design offset from its support height (minus the presag, plus the irregularity), m, shape (ns,).
     """
 
     x: np.ndarray
@@ -58,6 +58,8 @@ def build_stations(line: LineGeometry) -> Stations:
     dropper = (spans[:, None] * per_span + mark_station[None, :]).ravel()
     xi = (x - np.floor(x / line.span_length).clip(max=line.n_spans - 1) * line.span_length) / line.span_length
     design = -4.0 * line.presag * xi * (1.0 - xi)
+    if not line.irregularity.none:
+        design = design + line.irregularity.deviation(x, line.length)
     return Stations(x=x, support=support, dropper=dropper,
                     dropper_span=np.repeat(spans, nd), dropper_index=np.tile(np.arange(nd), line.n_spans),
                     design_offset=design)

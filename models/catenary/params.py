@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.catenary.droppers import DROPPER_MODELS
+from models.catenary.irregularity import IrregularityParams
 from models.params import (
     ParameterError,
     check_finite,
@@ -29,7 +30,9 @@ class LineGeometry:
     presag: contact wire lowered at mid-span (parabolic profile), m; element_length: target length
     of the wire beam elements, m (nodes always fall on supports and droppers); clamp_element_length:
     the element length at each dropper clamp, m, growing by grading_ratio per element up to
-    element_length away from it (None: uniform elements).
+    element_length away from it (None: uniform elements); irregularity: the contact wire's vertical
+    deviation from its design height along the line, realized by the droppers' lengths
+    (:mod:`models.catenary.irregularity`).
     """
 
     n_spans: int
@@ -41,6 +44,8 @@ class LineGeometry:
     element_length: float = 1.0
     clamp_element_length: float | None = None
     grading_ratio: float = 1.5
+    #: the contact wire's deviation from its design height along the line (none: a perfect wire)
+    irregularity: IrregularityParams = IrregularityParams()
 
     def __post_init__(self) -> None:
         if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:

@@ -48,19 +48,27 @@ class Recorder:
 @dataclass(frozen=True)
 class LineLayout:
     """Where the recorded droppers and supports are: dropper position (m), span and index in its
-    span (0-based), static force (N); interior support (registration point) positions (m)."""
+    span (0-based), static force (N); interior support (registration point) positions (m); and
+    the contact wire's static shape and irregularity along the line."""
 
     dropper_x: np.ndarray
     dropper_span: np.ndarray
     dropper_index: np.ndarray
     dropper_static_force: np.ndarray
     support_x: np.ndarray
+    #: the contact wire at every node station: position (m), static height above its support
+    #: height (m) and the irregularity in it (m, the deviation from the design height)
+    station_x: np.ndarray
+    contact_static_height: np.ndarray
+    contact_irregularity: np.ndarray
 
     @classmethod
     def of(cls, model: CatenaryModel) -> LineLayout:
         st = model.stations
+        line = model.params.line
         return cls(st.x[st.dropper], st.dropper_span.copy(), st.dropper_index.copy(),
-                   model.shape.dropper_force.copy(), st.x[st.support[1:-1]])
+                   model.shape.dropper_force.copy(), st.x[st.support[1:-1]], st.x.copy(),
+                   model.shape.contact_offset.copy(), line.irregularity.deviation(st.x, line.length))
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -228,5 +236,7 @@ class RunResult:
                     dropper_force=self.dropper_force, dropper_x=lay.dropper_x,
                     dropper_span=lay.dropper_span + 1, dropper_index=lay.dropper_index + 1,
                     dropper_static_force=lay.dropper_static_force, support_x=lay.support_x,
+                    station_x=lay.station_x, contact_static_height=lay.contact_static_height,
+                    contact_irregularity=lay.contact_irregularity,
                     support_uplift=self.support_uplift, support_force=self.support_force,
                     slack_droppers=self.slack_droppers)

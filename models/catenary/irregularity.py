@@ -1,0 +1,138 @@
+"""Contact-wire irregularity: a vertical deviation of the contact wire's design height along the
+line (dropper-length and installation errors, wear), in metres, positive upward.
+
+Three parts, added together (:class:`IrregularityParams`, the preset's
+``catenary.line.irregularity`` table): a measured ``profile`` (a CSV of ``position_m`` and
+``deviation_m``, linear between its points and zero outside them), ``sinusoids`` (wavelength,
+amplitude, phase), and a ``random`` profile drawn from a power-law spectrum between two
+wavelengths with a seed (:class:`RandomProfile`). The deviation enters the static shape finding as
+part of the design height that the droppers and steady arms hold (:mod:`models.catenary.statics`):
+the droppers' lengths realize it, and the wire between them hangs as physics makes it.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from models.params import ParameterError, check_non_negative, check_plausible, check_positive
+
+
+@dataclass(frozen=True)
+class RandomProfile:
+    """A random profile: ``rms`` deviation (m) of a sum of sinusoids with random phases (``seed``),
+    one per wavenumber step between ``wavelength_min`` and ``wavelength_max`` (m), their power
+    spectral density falling as wavenumber^-``exponent``."""
+
+    rms: float
+    wavelength_min: float = 5.0
+    wavelength_max: float = 100.0
+    exponent: float = 2.0
+    seed: int = 1
+
+    def __post_init__(self) -> None:
+        check_non_negative("rms", self.rms)
+        check_plausible("rms", self.rms, 0.0, 0.1, "m")
+        check_positive("wavelength_min", self.wavelength_min)
+        if not self.wavelength_max > self.wavelength_min:
+            raise ParameterError("wavelength_max", self.wavelength_max,
+                                 f"must exceed wavelength_min = {self.wavelength_min} m")
+        check_plausible("exponent", self.exponent, 0.0, 6.0, "")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("seed", self.seed, "must be an integer >= 0")
+
+    def deviation(self, x: np.ndarray, length: float) -> np.ndarray:
+        """The profile at positions ``x`` (m) of a line ``length`` m long."""
+        if self.rms == 0.0:
+            return np.zeros_like(x)
+        dk = 2 * math.pi / max(length, self.wavelength_max)       # one component per resolvable wavenumber
+        k = np.arange(2 * math.pi / self.wavelength_max, 2 * math.pi / self.wavelength_min + 0.5 * dk, dk)
+        amplitude = k ** (-0.5 * self.exponent)                  # PSD ∝ k^-exponent
+        phase = np.random.default_rng(self.seed).uniform(0.0, 2 * math.pi, k.size)
+        profile = (amplitude[None, :] * np.sin(np.outer(x, k) + phase[None, :])).sum(axis=1)
+        scale = self.rms / math.sqrt(0.5 * float(np.sum(amplitude ** 2)))     # the rms of the sum
+        return scale * profile
+
+
+@dataclass(frozen=True)
+class IrregularityParams:
+    """profile: path of a CSV of (position_m, deviation_m) measured on a line, or its text;
+    sinusoids: (wavelength m, amplitude m, phase rad) triples; random: a random profile. The
+    parts add up; none given: a perfect wire."""
+
+    profile: str | None = None
+    sinusoids: tuple[tuple[float, ...], ...] = ()
+    random: RandomProfile | None = None
+
+    def __post_init__(self) -> None:
+        for i, wave in enumerate(self.sinusoids):
+            if len(wave) != 3:
+                raise ParameterError(f"sinusoids[{i}]", list(wave), "needs (wavelength m, amplitude m, phase rad)")
+            wavelength, amplitude, phase = wave
+            check_positive(f"sinusoids[{i}].wavelength", wavelength)
+            check_plausible(f"sinusoids[{i}].amplitude", abs(amplitude), 0.0, 0.1, "m")
+            if not math.isfinite(phase):
+                raise ParameterError(f"sinusoids[{i}].phase", phase, "must be finite")
+        if self.profile is not None:
+            if not self.profile.strip():
+                raise ParameterError("profile", self.profile, "give a CSV file's path, or leave it out")
+            _read_profile(self.profile)
+
+    @property
+    def none(self) -> bool:
+        return self.profile is None and not self.sinusoids and (self.random is None or self.random.rms == 0.0)
+
+    def deviation(self, x: np.ndarray, length: float) -> np.ndarray:
+        """The deviation (m, upward) at positions ``x`` (m) of a line ``length`` m long."""
+        x = np.asarray(x, dtype=float)
+        out = np.zeros_like(x)
+        if self.profile is not None:
+            px, pz = _read_profile(self.profile)
+            out += np.interp(x, px, pz, left=0.0, right=0.0)
+        for wavelength, amplitude, phase in self.sinusoids:
+            out += amplitude * np.sin(2 * math.pi * x / wavelength + phase)
+        if self.random is not None:
+            out += self.random.deviation(x, length)
+        return out
+
+
+@lru_cache(maxsize=8)
+def _read_profile(source: str) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, deviations) of a profile CSV (a path, or the text itself): a header row, then
+    ``position_m, deviation_m`` rows with positions increasing."""
+    name = "profile"
+    where = source if "\n" not in source else "CSV text"
+    if "\n" in source:
+        text = source
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise ParameterError(name, source, "no such file")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as err:
+            raise ParameterError(name, source, f"cannot be read ({err})") from None
+    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
+    if len(rows) < 3:
+        raise ParameterError(name, where, "needs a header row (position_m, deviation_m) and at least two points")
+    body = rows[1:]
+    for number, row in enumerate(body, start=2):
+        if len(row) != 2:
+            raise ParameterError(name, where, f"row {number} has {len(row)} values; every row needs 2 "
+                                 "(position_m, deviation_m)")
+    try:
+        data = np.array([[float(c) for c in r] for r in body])
+    except ValueError as err:
+        raise ParameterError(name, where, f"not numbers: {err}") from None
+    if not np.isfinite(data).all():
+        raise ParameterError(name, where, "holds a value that is not finite")
+    if not np.all(np.diff(data[:, 0]) > 0):
+        raise ParameterError(name, where, "positions must increase")
+    if np.abs(data[:, 1]).max() > 0.1:
+        raise ParameterError(name, float(np.abs(data[:, 1]).max()), "a deviation above 0.1 m is not plausible")
+    return data[:, 0], data[:, 1]

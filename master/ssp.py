@@ -22,6 +22,7 @@ from models import interface
 from models.coupling.slaves import CatenarySlave
 from models.interface import instance_name, port_name
 from models.presets import Preset
+from models.catenary.irregularity import profile_text
 from models.train import roof_motion_text
 
 UNITS = {unit.name: unit for unit in interface.UNITS}
@@ -150,9 +151,13 @@ def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DE
     SSP carries the preset itself, so that it can be moved: a shipped preset's name and the FMUs'
     ``overrides`` that turn it into ``preset``, or, for a preset that no overrides can express (a
     value unset that the shipped one sets), the preset's whole TOML text as the FMUs' ``preset``
-    parameter. Returns the SSP path and how the preset is carried."""
+    parameter; a measured irregularity profile and a roof motion travel as their CSV text. Returns
+    the SSP path and how the preset is carried."""
     from models.presets import available_presets, load_preset
     check_ssp_out(Path(out))
+    profile = preset.catenary.line.irregularity.profile
+    if profile is not None and "\n" not in profile:          # a measured profile travels as its CSV text
+        preset = preset.replace(**{"catenary.line.irregularity.profile": profile_text(profile)})
     base_name = preset_arg if preset_arg in available_presets() else "seed-350"
     overrides = preset.overrides_from(load_preset(base_name))
     if overrides is not None and load_preset(base_name).with_overrides(overrides) == preset:

@@ -101,22 +101,26 @@ class IrregularityParams:
         return out
 
 
+def profile_text(source: str) -> str:
+    """The CSV text of a profile: the text itself (several lines) or the file at ``source``."""
+    if "\n" in source:
+        return source
+    path = Path(source)
+    if not path.is_file():
+        raise ParameterError("profile", source, "no such file")
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as err:
+        raise ParameterError("profile", source, f"cannot be read ({err})") from None
+
+
 @lru_cache(maxsize=8)
 def _read_profile(source: str) -> tuple[np.ndarray, np.ndarray]:
     """(positions, deviations) of a profile CSV (a path, or the text itself): a header row, then
     ``position_m, deviation_m`` rows with positions increasing."""
     name = "profile"
     where = source if "\n" not in source else "CSV text"
-    if "\n" in source:
-        text = source
-    else:
-        path = Path(source)
-        if not path.is_file():
-            raise ParameterError(name, source, "no such file")
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
-            raise ParameterError(name, source, f"cannot be read ({err})") from None
+    text = profile_text(source)
     rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
     if len(rows) < 3:
         raise ParameterError(name, where, "needs a header row (position_m, deviation_m) and at least two points")

@@ -320,7 +320,8 @@ def _dump_value(value: Any) -> str:
     if isinstance(value, (int, float)):
         return repr(value)
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"')
+        return '"' + escaped.replace("\n", "\\n").replace("\r", "\\r").replace("\t", "\\t") + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_dump_value(v) for v in value) + "]"
     if isinstance(value, dict):                  # an inline table (e.g. a trailing pantograph)

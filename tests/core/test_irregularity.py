@@ -97,3 +97,22 @@ def test_the_random_profile_has_its_rms_and_its_seed():
     assert a.std() == pytest.approx(0.004, rel=0.3)
     assert np.array_equal(a, RandomProfile(rms=0.004, seed=3).deviation(x, line))
     assert not np.array_equal(a, RandomProfile(rms=0.004, seed=4).deviation(x, line))
+
+
+def test_a_measured_profile_travels_inside_the_ssp(tmp_path):
+    """export-ssp carries a profile file's CSV text, so the SSP works where the file is not."""
+    import zipfile
+    from xml.etree import ElementTree
+
+    from master.ssp import export_case
+    profile = tmp_path / "profile.csv"
+    profile.write_text("position_m,deviation_m\n0,0\n120,0.003\n240,0\n")
+    preset = short_line(**{**CASE, IRREGULAR: {"profile": str(profile)}})
+    written, _ = export_case(preset, "en50318-2002", tmp_path / "case.ssp", build_dir=tmp_path / "fmus")
+    ssd = ElementTree.fromstring(zipfile.ZipFile(written).read("SystemStructure.ssd"))
+    values = {p.get("name"): next(iter(p)).get("value")
+              for p in ssd.iter("{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter")}
+    assert str(profile) not in zipfile.ZipFile(written).read("SystemStructure.ssd").decode()
+    profile.unlink()
+    carried = load_preset("en50318-2002").with_overrides(values["overrides"])
+    assert carried.catenary.line.irregularity.deviation(np.array([60.0]), 240.0)[0] == pytest.approx(0.0015)

@@ -19,10 +19,10 @@ from master.cosim import Vehicle, fmu_parameters, preset_static_heads
 from master.files import OutputError, check_writable_parent
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
 from models import interface
+from models.catenary.irregularity import profile_text
 from models.coupling.slaves import CatenarySlave
 from models.interface import instance_name, port_name
 from models.presets import Preset
-from models.catenary.irregularity import profile_text
 from models.train import roof_motion_text
 
 UNITS = {unit.name: unit for unit in interface.UNITS}

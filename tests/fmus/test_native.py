@@ -308,12 +308,18 @@ def _script(fmus, folder, preset, preset_path, duration):
     its inputs from the others' latest outputs before its step, Gauss-Seidel)."""
     from fmpy import extract, read_model_description
 
-    from models.interface import connections
+    from models.interface import connections, instance_name, port_name
     cat_par, pan_par = fmu_parameters(preset, str(preset_path))
     sim = preset.simulation
-    units = {"catenary": ("PantocatCatenary", {**cat_par, "position": sim.start_position, "speed": sim.speed}),
-             "pantograph": ("PantocatPantograph", {**pan_par[0], "speed": sim.speed}),
-             "vehicle": ("PantocatVehicle", {"start_position": sim.start_position, "speed": sim.speed})}
+    count = preset.train.pantographs
+    starts = {port_name("position", k): x for k, x in enumerate(preset.start_positions())}
+    vehicle = {"start_position": sim.start_position, "speed": sim.speed}
+    if count > 1:
+        vehicle |= {"pantographs": count} | {f"offset_{k + 1}": d for k, d in enumerate(preset.offsets) if k}
+    units = {"catenary": ("PantocatCatenary", {**cat_par, **starts, "speed": sim.speed}),
+             **{instance_name("pantograph", k): ("PantocatPantograph", {**pan_par[k], "speed": sim.speed})
+                for k in range(count)},
+             "vehicle": ("PantocatVehicle", vehicle)}
     lines, refs = [], {}
     for unit, (name, values) in units.items():
         md = read_model_description(str(fmus[name]))
@@ -325,9 +331,11 @@ def _script(fmus, folder, preset, preset_path, duration):
             ref, kind = vr[key]
             text = str(int(value)) if kind == "Boolean" else str(value)
             lines.append(f"{kind.lower()} {unit} {ref} {text}")
-    for src, out, dst, inp in connections():
+    for src, out, dst, inp in connections(count):
         lines.append(f"connect {src} {refs[src][out]} {dst} {refs[dst][inp]}")
-    lines.append(f"output pantograph {refs['pantograph']['contact_force']}")
+    for k in range(count):
+        pan = instance_name("pantograph", k)
+        lines.append(f"output {pan} {refs[pan]['contact_force']}")
     lines.append(f"output catenary {refs['catenary']['wire_height']}")
     lines.append(f"run {sim.time_step} {duration}")
     return "\n".join(lines) + "\n"
@@ -393,6 +401,27 @@ def test_the_fmus_run_in_a_c_host_without_ld_preload(fmus, tmp_path):
     assert in_c.shape == in_python.shape == (round(duration / preset.simulation.time_step), 3)
     assert np.array_equal(in_c, in_python)
     assert 50.0 < in_c[:, 1].mean() < 500.0                        # a pressed pantograph
+
+
+def test_two_pantographs_run_in_a_c_host(fmus, tmp_path):
+    """Two instances of the pantograph FMU (each extracted on its own) on the catenary's ports 1
+    and 2, the vehicle giving both positions: the C host gets what the same loop gets through
+    fmpy, and both pantographs press."""
+    exe = _chost(tmp_path)
+    preset = short_line(**{"train.pantographs": 2, "train.spacing": 30.0, "simulation.start_position": 60.0})
+    preset_path = tmp_path / "line.toml"
+    preset_path.write_text(preset.to_toml())
+    duration = 0.2
+    script_c = tmp_path / "c.txt"
+    script_c.write_text(_script(fmus, tmp_path / "c", preset, preset_path, duration))
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
+    proc = subprocess.run([str(exe), str(script_c)], capture_output=True, text=True, timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    in_c = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
+    in_python = _run_script_in_python(_script(fmus, tmp_path / "py", preset, preset_path, duration))
+    assert in_c.shape == in_python.shape == (round(duration / preset.simulation.time_step), 4)
+    assert np.array_equal(in_c, in_python)
+    assert 50.0 < in_c[:, 1].mean() < 500.0 and 50.0 < in_c[:, 2].mean() < 500.0
 
 
 def test_a_c_host_is_told_when_python_cannot_be_found(fmus, tmp_path):

@@ -45,22 +45,38 @@ def lowpass(signal: np.ndarray, sample_time: float, cutoff: float = CUTOFF_HZ) -
 RUN_IN_SPANS = 3
 
 
-def _section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float, bool]:
+Supports = np.ndarray
+"""Every support's position along a line described span by span (m, the ends included); None for
+a line of equal spans, whose supports are at multiples of ``span_length``."""
+
+
+def _section(span_length: float, n_spans: int, start: float, end: float,
+             supports: Supports | None = None) -> tuple[float, float, bool]:
     """The default section's bounds (m, unchecked) and whether it leaves out the run-in: on a line
     of six spans or more, when a span at least is left after it."""
     long_line = n_spans >= 6
-    margin = (2 if long_line else 1) * span_length
-    high = min(end, n_spans * span_length - margin)
-    low = max(start, margin)
-    run_in = long_line and high - (start + RUN_IN_SPANS * span_length) >= span_length
+    m = 2 if long_line else 1
+    if supports is None:
+        margin = m * span_length
+        high = min(end, n_spans * span_length - margin)
+        low = max(start, margin)
+        run_length, a_span = RUN_IN_SPANS * span_length, span_length
+    else:                                  # spans of their own lengths: the margins at the supports
+        high = min(end, float(supports[-1 - m]))
+        low = max(start, float(supports[m]))
+        first = int(np.clip(np.searchsorted(supports, start, side="right") - 1, 0, n_spans - 1))
+        run_length = float(supports[min(first + RUN_IN_SPANS, n_spans)] - supports[first])
+        a_span = float(supports[-1] / n_spans)
+    run_in = long_line and high - (start + run_length) >= a_span
     if run_in:
-        low = max(low, start + RUN_IN_SPANS * span_length)
+        low = max(low, start + run_length)
     return low, high, run_in
 
 
-def default_section(span_length: float, n_spans: int, start: float, end: float) -> tuple[float, float]:
+def default_section(span_length: float, n_spans: int, start: float, end: float,
+                    supports: Supports | None = None) -> tuple[float, float]:
     """The default analysis section (see the module docstring), m."""
-    low, high, _ = _section(span_length, n_spans, start, end)
+    low, high, _ = _section(span_length, n_spans, start, end, supports)
     if high <= low:
         raise ParameterError("section", (start, end), f"no analysis section left between {low:.1f} m and "
                              f"{high:.1f} m (the run is too short, or the line too short, for the default)")
@@ -76,7 +92,8 @@ def run_warnings(preset: Preset, section: tuple[float, float] | None = None) -> 
         first = sim.start_position - offset
         start, end = max(first, 0.0), first + sim.speed * preset.duration
         which = "the pantograph" if k == 0 else f"pantograph {k + 1}"
-        if section is None and line.n_spans >= 6 and not _section(line.span_length, line.n_spans, start, end)[2]:
+        if section is None and line.n_spans >= 6 and not _section(line.span_length, line.n_spans, start, end,
+                                                                  line_supports(line))[2]:
             out.append(f"the run is too short to leave out {which}'s start-up transient ({RUN_IN_SPANS} spans after "
                        f"the start at {start:g} m): its analysis section begins where it starts")
     return out
@@ -99,13 +116,16 @@ def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray
 
 
 def span_statistics(time, position, force, span_length: float, n_spans: int,
-                    filtered: np.ndarray | None = None) -> list[dict[str, Any]]:
+                    filtered: np.ndarray | None = None, supports: Supports | None = None) -> list[dict[str, Any]]:
     """Mean, σ, max and min of the 0–20 Hz contact force in every span the pantograph crossed whole."""
     if filtered is None:
         filtered = lowpass(force, float(time[1] - time[0]))
     out = []
     for s in range(n_spans):
-        lo, hi = s * span_length, (s + 1) * span_length
+        if supports is None:
+            lo, hi = s * span_length, (s + 1) * span_length
+        else:
+            lo, hi = float(supports[s]), float(supports[s + 1])
         if position[0] > lo or position[-1] < hi:
             continue
         f = filtered[(position >= lo) & (position < hi)]
@@ -183,8 +203,14 @@ def _finite_or_none(value: float) -> float | None:
     return None if not np.isfinite(value) else float(value)
 
 
+def line_supports(line: Any) -> Supports | None:
+    """The support positions to give the analysis for ``line`` (a LineGeometry): None for equal spans."""
+    return None if not line.span_lengths else line.support_positions()
+
+
 def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_spans: int,
-                          section: tuple[float, float] | None = None) -> list[dict[str, Any]]:
+                          section: tuple[float, float] | None = None,
+                          supports: Supports | None = None) -> list[dict[str, Any]]:
     """One block per pantograph (leading first): its offset behind the leading one, its analysis
     section (the default one of its own run over the line, unless ``section`` is given), the 0–20 Hz
     statistics of its contact force there, the largest uplift at a support of the section during its
@@ -198,18 +224,19 @@ def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_s
     out = []
     for k in range(positions.shape[1]):
         x, f = positions[:, k], forces[:, k]
-        sec = section if section is not None else default_section(span_length, n_spans, line_start(x), float(x[-1]))
+        sec = section if section is not None else default_section(span_length, n_spans, line_start(x), float(x[-1]),
+                                                                  supports)
         passage = passage_uplift(sx, uplift, positions, k)
         inside = (sx >= sec[0]) & (sx <= sec[1]) & np.isfinite(passage)
         out.append({"index": k + 1, "offset_m": float(offsets[k]), "analysis_section_m": [float(sec[0]), float(sec[1])],
                     "contact_force": contact_statistics(t, x, f, sec, filtered[:, k]),
                     "uplift_at_support_max": float(passage[inside].max()) if inside.any() else None,
-                    "spans": span_statistics(t, x, f, span_length, n_spans, filtered[:, k])})
+                    "spans": span_statistics(t, x, f, span_length, n_spans, filtered[:, k], supports)})
     return out
 
 
 def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
-            section: tuple[float, float] | None = None) -> dict[str, Any]:
+            section: tuple[float, float] | None = None, supports: Supports | None = None) -> dict[str, Any]:
     """Every statistic of a run from its series (the keys of timeseries.npz). The top-level
     contact-force, uplift and span blocks are the leading pantograph's (as with one pantograph; the
     uplift during its passage, which with one pantograph is the whole run);
@@ -217,7 +244,7 @@ def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
     default section unless ``section`` is given; every support has its largest uplift over the run
     and during each pantograph's passage."""
     t, x = series["time"], series["position"]
-    pantographs = pantograph_statistics(series, span_length, n_spans, section)
+    pantographs = pantograph_statistics(series, span_length, n_spans, section, supports)
     leading = pantographs[0]
     lo, hi = leading["analysis_section_m"]
     per_support, _ = support_uplift(series["support_x"], series["support_uplift"], (lo, hi))

@@ -38,6 +38,9 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
     t, x, f = s["time"], s["position"], s["contact_force"]
     dt = float(t[1] - t[0])
+    supports = res.supports
+    mean_span = float(supports[-1] / res.n_spans)
+    unequal = bool(res.preset.catenary.line.span_lengths)
     lo, hi = summ["analysis_section_m"]
     cf = summ["contact_force"]
     paths = {}
@@ -65,9 +68,9 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
         ax.plot(positions[on, k], lowpass(forces[:, k], dt)[on], lw=1.2, color=f"C{k}", label=f"0–{CUTOFF_HZ:g} Hz")
         ax.axvspan(p_lo, p_hi, color="C2", alpha=0.08, label="analysis section")
         ax.axhline(mean, color="C3", lw=0.8, ls="--", label=f"mean {mean:.1f} N")
-        for edge in range(res.n_spans + 1):
-            ax.axvline(edge * res.span_length, color="0.85", lw=0.6, zorder=0)
-        ax.set(ylabel="contact force (N)", xlim=(0.0, res.n_spans * res.span_length))
+        for edge in supports:
+            ax.axvline(edge, color="0.85", lw=0.6, zorder=0)
+        ax.set(ylabel="contact force (N)", xlim=(0.0, float(supports[-1])))
         if count > 1:
             ax.set_title(f"{_which(pans[k])}: contact force along the line", fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
@@ -88,8 +91,8 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
         ax.plot(freq[keep], amp[keep], lw=0.8, color=f"C{k}", ls=("-", "--", "-.", ":")[k % 4],
                 label=_which(pans[k]) if count > 1 else None)
     ax.axvline(CUTOFF_HZ, color="C3", ls="--", lw=0.8, label=f"{CUTOFF_HZ:g} Hz filter")
-    ax.axvline(speed / res.span_length, color="C2", ls=":", lw=1.0,
-               label=f"span passing {speed / res.span_length:.2f} Hz")
+    ax.axvline(speed / mean_span, color="C2", ls=":", lw=1.0,
+               label=f"span passing {speed / mean_span:.2f} Hz" + (" (mean span)" if unequal else ""))
     ax.set(xlabel="frequency (Hz)", ylabel="amplitude (N)",
            title="Spectrum of the contact force in the analysis section")
     ax.legend(fontsize=8)
@@ -98,7 +101,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     sx, up = s["support_x"], s["support_uplift"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
     if sx.size:
-        width = 0.8 * res.span_length / count
+        width = 0.8 * mean_span / count
         for k in range(count):
             per = [sup.get("uplift_max_per_passage", [sup["uplift_max"]])[k] for sup in summ["supports"]]
             heights = [1000 * v if v is not None else 0.0 for v in per]
@@ -124,8 +127,9 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
     spans = summ["spans"]
     fig, ax = plt.subplots(figsize=(11, 3.2))
     if spans:
-        centre = [(d["span"] - 0.5) * res.span_length for d in spans]
-        ax.bar(centre, [d["std"] for d in spans], width=0.8 * res.span_length, color="C0")
+        centre = [0.5 * (supports[d["span"] - 1] + supports[d["span"]]) for d in spans]
+        ax.bar(centre, [d["std"] for d in spans], width=[0.8 * (supports[d["span"]] - supports[d["span"] - 1])
+                                                         for d in spans], color="C0")
         ax.axvspan(lo, hi, color="C2", alpha=0.08, label="analysis section")
         ax.axhline(cf["std"], color="C3", lw=0.8, ls="--", label=f"σ over the section {cf['std']:.1f} N")
         ax.legend(loc="upper right", fontsize=8)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from master.analysis import analyze, lowpass, run_warnings
+from master.analysis import analyze, line_supports, lowpass, run_warnings
 from master.files import RESULTS_MARKER, UMASK, OutputError, check_results_out
 from models.coupling.record import RunResult
 
@@ -46,7 +46,7 @@ def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
               extra_inputs: dict[str, Any] | None = None) -> dict[str, Any]:
     """The summary.json content of a run."""
     line = result.preset.catenary.line
-    stats = analyze(result.series(), line.span_length, line.n_spans, section)
+    stats = analyze(result.series(), line.span_length, line.n_spans, section, line_supports(line))
     sim = result.simulated_time
     return {"version": SUMMARY_VERSION,
             "inputs": case_inputs(result, extra_inputs),
@@ -134,3 +134,8 @@ class ResultsFolder:
     @property
     def n_spans(self) -> int:
         return int(self.inputs["catenary"]["line"]["n_spans"])
+
+    @property
+    def supports(self) -> np.ndarray:
+        """Every support's position, m (the line's ends included)."""
+        return self.preset.catenary.line.support_positions()

@@ -56,7 +56,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
     record size, an analysis section within the travelled part of the line, a line whose static
     shape can be found, and a time step (or output step) fine enough for the 0–20 Hz statistics.
     Called before any simulation starts."""
-    from master.analysis import CUTOFF_HZ, default_section
+    from master.analysis import CUTOFF_HZ, default_section, line_supports
     sim, line = preset.simulation, preset.catenary.line
     n_steps = step_count(preset.duration, sim.time_step)
     if n_steps > MAX_STEPS:
@@ -65,7 +65,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
                              f"than {MAX_STEPS:.0e}; shorten the run or raise the speed")
     n_out = n_steps // (1 if sim.output_step is None else whole_multiple("simulation.output_step",
                                                                       sim.output_step, sim.time_step)) + 1
-    n_dropper = line.n_spans * len(line.dropper_positions)
+    n_dropper = sum(line.dropper_counts())
     row_bytes = 8 * (n_dropper + 2 * (line.n_spans - 1) + 2 + 4 * preset.train.pantographs)
     if n_out * row_bytes > MAX_RECORD_BYTES:
         raise ParameterError("simulation.duration", preset.duration,
@@ -80,7 +80,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
         which = "the pantograph" if k == 0 else f"pantograph {k + 1} ({offset:g} m behind the leading one)"
         if section is None:
             try:
-                default_section(line.span_length, line.n_spans, lo, hi)
+                default_section(line.span_length, line.n_spans, lo, hi, line_supports(line))
             except ParameterError as err:
                 if k == 0:
                     raise

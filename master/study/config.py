@@ -91,6 +91,9 @@ class StudyConfig:
             line, sim = preset.catenary.line, preset.simulation
             need = (SPAN + 0.5) * line.span_length
             end = sim.start_position - preset.offsets[-1] + sim.speed * preset.duration   # the last pantograph
+            if line.span_lengths or not line.droppers_per_span:
+                raise ParameterError("preset", self.preset, "the study needs a line of equal spans with as many "
+                                     "droppers in each (catenary.line.span_lengths, span_dropper_positions)")
             if len(line.dropper_positions) < 4:
                 raise ParameterError("catenary.line.dropper_positions", list(line.dropper_positions),
                                      "the study needs at least four droppers per span (the paper's line has five)")

@@ -37,17 +37,12 @@ class Stations:
 def build_stations(line: LineGeometry) -> Stations:
     """Place nodes on every support and dropper, and split each gap between them into
     ``max(1, round(gap / element_length))`` equal elements, or into elements graded towards the
-    droppers when ``clamp_element_length`` is set (:meth:`LineGeometry.gap_element_sizes`)."""
+    droppers when ``clamp_element_length`` is set (:meth:`LineGeometry.gap_element_sizes`); a line
+    described span by span gets each span's own length and droppers."""
+    if not line.uniform:
+        return _stations_by_span(line)
     marks = np.concatenate([[0.0], np.asarray(line.dropper_positions), [line.span_length]])
-    gaps = np.diff(marks)
-    sizes = line.gap_element_sizes()
-    n_el = np.array([len(s) for s in sizes])
-    local = [np.array([0.0])]
-    for start, gap, elements in zip(marks[:-1], gaps, sizes):
-        ends = np.cumsum(elements)
-        ends[-1] = gap                                   # the next mark exactly
-        local.append(start + ends)
-    span_x = np.concatenate(local)                       # 0 .. span_length, both ends included
+    span_x, n_el = _span_stations(marks, line.gap_element_sizes())
     per_span = span_x.size - 1
     spans = np.arange(line.n_spans)
     x = (spans[:, None] * line.span_length + span_x[None, :-1]).ravel()
@@ -63,3 +58,47 @@ def build_stations(line: LineGeometry) -> Stations:
     return Stations(x=x, support=support, dropper=dropper,
                     dropper_span=np.repeat(spans, nd), dropper_index=np.tile(np.arange(nd), line.n_spans),
                     design_offset=design)
+
+
+def _span_stations(marks: np.ndarray, sizes: list[list[float]]) -> tuple[np.ndarray, np.ndarray]:
+    """The stations of one span from its marks (0, droppers, length) and the element sizes of each
+    gap: local positions (both ends included) and the element count of each gap."""
+    n_el = np.array([len(g) for g in sizes])
+    local = [np.array([0.0])]
+    for start, gap, elements in zip(marks[:-1], np.diff(marks), sizes):
+        ends = np.cumsum(elements)
+        ends[-1] = gap                                   # the next mark exactly
+        local.append(start + ends)
+    return np.concatenate(local), n_el
+
+
+def _stations_by_span(line: LineGeometry) -> Stations:
+    """:func:`build_stations` for a line described span by span."""
+    supports_x = line.support_positions()
+    xs: list[np.ndarray] = []
+    xi_all: list[np.ndarray] = []
+    support: list[int] = []
+    dropper: list[int] = []
+    dropper_span: list[int] = []
+    dropper_index: list[int] = []
+    count = 0
+    for i, length in enumerate(line.lengths()):
+        droppers = line.span_droppers(i)
+        marks = np.array([0.0, *droppers, length])
+        span_x, n_el = _span_stations(marks, line.gap_element_sizes(i))
+        support.append(count)
+        dropper.extend(count + np.cumsum(n_el)[:-1])
+        dropper_span.extend([i] * len(droppers))
+        dropper_index.extend(range(len(droppers)))
+        xs.append(supports_x[i] + span_x[:-1])
+        xi_all.append(span_x[:-1] / length)
+        count += span_x.size - 1
+    support.append(count)
+    x = np.append(np.concatenate(xs), supports_x[-1])
+    xi = np.append(np.concatenate(xi_all), 1.0)
+    design = -4.0 * line.presag * xi * (1.0 - xi)
+    if not line.irregularity.none:
+        design = design + line.irregularity.deviation(x, line.length)
+    return Stations(x=x, support=np.array(support), dropper=np.array(dropper, dtype=np.int64),
+                    dropper_span=np.array(dropper_span, dtype=np.int64),
+                    dropper_index=np.array(dropper_index, dtype=np.int64), design_offset=design)

@@ -140,7 +140,7 @@ class CatenaryModel:
                            spring_stiffness=np.empty(0), spring_end_masses=d.spring_end_masses,
                            length=self.shape.dropper_length, static_force=self.shape.dropper_force,
                            nodes=self.stations.dropper, dofs=self.dofs)
-        k_id = d.spring_stiffnesses(site.structural_stiffness(), len(self.params.line.dropper_positions))
+        k_id = d.spring_stiffnesses(site.structural_stiffness(), self.params.line.droppers_per_span)
         return dataclasses.replace(site, spring_stiffness=k_id)
 
     def _assemble(self) -> None:

@@ -46,6 +46,13 @@ class LineGeometry:
     grading_ratio: float = 1.5
     #: the contact wire's deviation from its design height along the line (none: a perfect wire)
     irregularity: IrregularityParams = IrregularityParams()
+    #: a line described span by span: each span's length (m; none: n_spans of span_length), each
+    #: span's dropper positions (m from its left support; none: dropper_positions, scaled to the
+    #: span's length where it differs from span_length), the encumbrance at every support (m,
+    #: n_spans + 1 values; none: encumbrance at all)
+    span_lengths: tuple[float, ...] = ()
+    span_dropper_positions: tuple[tuple[float, ...], ...] = ()
+    encumbrances: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:
@@ -63,6 +70,7 @@ class LineGeometry:
             if x <= previous and i > 0:
                 raise ParameterError(f"dropper_positions[{i}]", x, "positions must be strictly increasing")
             previous = x
+        self._check_spans()
         check_positive("contact_wire_height", self.contact_wire_height)
         check_positive("encumbrance", self.encumbrance)
         check_non_negative("presag", self.presag)
@@ -74,22 +82,101 @@ class LineGeometry:
             if self.clamp_element_length < 1e-3:
                 raise ParameterError("clamp_element_length", self.clamp_element_length, "must be at least 1 mm")
         check_range("grading_ratio", self.grading_ratio, 1.05, 3.0)
-        if self.n_spans * self.span_length / self.element_length > MAX_ELEMENTS:
+        if self.length / self.element_length > MAX_ELEMENTS:
             raise ParameterError("element_length", self.element_length,
-                                 f"{self.n_spans * self.span_length / self.element_length:.3g} elements per wire: "
+                                 f"{self.length / self.element_length:.3g} elements per wire: "
                                  f"more than {MAX_ELEMENTS:g}; use longer elements or a shorter line")
-        if self.clamp_element_length is not None and self.elements_per_span() * self.n_spans > MAX_ELEMENTS:
+        if self.clamp_element_length is not None and self.elements() > MAX_ELEMENTS:
             raise ParameterError("clamp_element_length", self.clamp_element_length,
-                                 f"{self.elements_per_span() * self.n_spans} elements per wire: more than "
+                                 f"{self.elements()} elements per wire: more than "
                                  f"{MAX_ELEMENTS:g}; use longer elements or a shorter line")
-        if self.element_length > self.span_length:
+        if self.element_length > min(self.lengths()):
             raise ParameterError("element_length", self.element_length, "must not exceed the span length")
 
-    def gap_element_sizes(self) -> list[list[float]]:
-        """The element lengths of each gap of a span between its supports and droppers, in order
-        (graded towards the droppers when ``clamp_element_length`` is set), m."""
+    def _check_spans(self) -> None:
+        """The span-by-span description, where given: its counts and each value."""
+        n = self.n_spans
+        if self.span_lengths:
+            if len(self.span_lengths) != n:
+                raise ParameterError("span_lengths", list(self.span_lengths), f"needs {n} values, one per span "
+                                     "(n_spans)")
+            for i, length in enumerate(self.span_lengths):
+                check_plausible(f"span_lengths[{i}]", length, 5.0, 200.0, "m")
+        if self.span_dropper_positions:
+            if len(self.span_dropper_positions) != n:
+                raise ParameterError("span_dropper_positions", f"{len(self.span_dropper_positions)} lists",
+                                     f"needs {n} lists, one per span (n_spans)")
+        for i in range(n):
+            positions = self.span_droppers(i)
+            name = f"span_dropper_positions[{i}]" if self.span_dropper_positions else "dropper_positions"
+            if len(positions) < 1:
+                raise ParameterError(name, list(positions), "needs at least one dropper")
+            span = self.lengths()[i]
+            for j, x in enumerate(positions):
+                check_finite(f"{name}[{j}]", x)
+                if not 0.0 < x < span:
+                    raise ParameterError(f"{name}[{j}]", x, f"dropper outside its span (0, {span:g}) m")
+                if j and x <= positions[j - 1]:
+                    raise ParameterError(f"{name}[{j}]", x, "positions must be strictly increasing")
+        if self.encumbrances:
+            if len(self.encumbrances) != n + 1:
+                raise ParameterError("encumbrances", list(self.encumbrances), f"needs {n + 1} values, one per "
+                                     "support (n_spans + 1)")
+            for i, e in enumerate(self.encumbrances):
+                check_positive(f"encumbrances[{i}]", e)
+                check_plausible(f"encumbrances[{i}]", e, 0.1, 5.0, "m")
+
+    @property
+    def uniform(self) -> bool:
+        """Whether the line is n_spans equal spans (no span-by-span description)."""
+        return not (self.span_lengths or self.span_dropper_positions or self.encumbrances)
+
+    def lengths(self) -> tuple[float, ...]:
+        """Each span's length, m."""
+        return tuple(float(v) for v in self.span_lengths) if self.span_lengths else (self.span_length,) * self.n_spans
+
+    def span_droppers(self, span: int) -> tuple[float, ...]:
+        """The dropper positions of span ``span`` (0-based), m from its left support."""
+        if self.span_dropper_positions:
+            return tuple(float(v) for v in self.span_dropper_positions[span])
+        length = self.lengths()[span]
+        if length == self.span_length:
+            return tuple(self.dropper_positions)
+        return tuple(x * length / self.span_length for x in self.dropper_positions)
+
+    def support_positions(self) -> np.ndarray:
+        """Every support's position along the line, m (n_spans + 1 values, the line's ends included)."""
+        if not self.span_lengths:
+            return np.arange(self.n_spans + 1) * self.span_length
+        return np.concatenate([[0.0], np.cumsum(self.lengths())])
+
+    def support_encumbrances(self) -> np.ndarray:
+        """The encumbrance at every support, m."""
+        if self.encumbrances:
+            return np.array(self.encumbrances, dtype=float)
+        return np.full(self.n_spans + 1, self.encumbrance)
+
+    def dropper_counts(self) -> tuple[int, ...]:
+        """The number of droppers of each span."""
+        return tuple(len(self.span_droppers(i)) for i in range(self.n_spans))
+
+    @property
+    def droppers_per_span(self) -> int:
+        """The droppers of a span when every span has as many (else 0)."""
+        counts = set(self.dropper_counts())
+        return counts.pop() if len(counts) == 1 else 0
+
+    def elements(self) -> int:
+        """The number of wire elements of the line."""
+        if self.uniform:
+            return self.elements_per_span() * self.n_spans
+        return sum(sum(len(g) for g in self.gap_element_sizes(i)) for i in range(self.n_spans))
+
+    def gap_element_sizes(self, span: int = 0) -> list[list[float]]:
+        """The element lengths of each gap of span ``span`` (0-based) between its supports and
+        droppers, in order (graded towards the droppers when ``clamp_element_length`` is set), m."""
         from models.catenary.mesh import gap_sizes
-        marks = [0.0, *self.dropper_positions, self.span_length]
+        marks = [0.0, *self.span_droppers(span), self.lengths()[span]]
         last = len(marks) - 2
         return [gap_sizes(b - a, self.element_length, self.clamp_element_length, self.grading_ratio,
                           left=i > 0, right=i < last) for i, (a, b) in enumerate(zip(marks, marks[1:]))]
@@ -101,7 +188,7 @@ class LineGeometry:
     @property
     def length(self) -> float:
         """Total length of the line, m."""
-        return self.n_spans * self.span_length
+        return self.n_spans * self.span_length if not self.span_lengths else float(sum(self.lengths()))
 
 
 @dataclass(frozen=True)
@@ -182,10 +269,11 @@ class DropperParams:
         values = np.asarray(k, dtype=float)
         if values.size == structural.size:
             return values
-        if values.size == per_span:
+        if per_span and values.size == per_span:
             return np.tile(values, structural.size // per_span)
-        raise ParameterError("spring_stiffness", list(k), f"{values.size} values: give one, {per_span} (one per "
-                             f"dropper of a span) or {structural.size} (one per dropper of the line)")
+        span_form = f"{per_span} (one per dropper of a span), " if per_span else ""
+        raise ParameterError("spring_stiffness", list(k), f"{values.size} values: give one, {span_form}or "
+                             f"{structural.size} (one per dropper of the line)")
 
 
 @dataclass(frozen=True)
@@ -241,9 +329,8 @@ class CatenaryParams:
 
     def __post_init__(self) -> None:
         check_range("gravity", self.gravity, 0.0, 100.0)
-        per_span = len(self.line.dropper_positions)
         try:                                    # a list of k_id must fit the line's droppers
-            self.droppers.spring_stiffnesses(np.ones(per_span * self.line.n_spans), per_span)
+            self.droppers.spring_stiffnesses(np.ones(sum(self.line.dropper_counts())), self.line.droppers_per_span)
         except ParameterError as err:
             raise err.within("droppers") from None
 

@@ -109,7 +109,12 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
                                stations.design_offset[held]])
     fixed_m = np.concatenate([2 * ends, 2 * interior])
 
-    length = np.full(d_st.size, line.encumbrance)
+    # the encumbrance at each dropper: linear between its span's supports (the messenger's straight
+    # reference line through its supports)
+    supports_x = stations.x[stations.support]
+    enc_support = line.support_encumbrances()
+    encumbrance = line.encumbrance if not line.encumbrances else np.interp(stations.x[d_st], supports_x, enc_support)
+    length = np.full(d_st.size, 1.0) * encumbrance
     for _ in range(max_passes):
         half_weight = 0.5 * drop.mass_per_length * length * g
         load_c = load_c0.copy()
@@ -120,7 +125,7 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         load_m = load_m0.copy()
         load_m[2 * d_st] -= dropper_force + half_weight + drop.clamp_mass_messenger * g
         q_m, r_m = _solve_prescribed(k_m, load_m, fixed_m, np.zeros(fixed_m.size))
-        new_length = line.encumbrance + q_m[2 * d_st] - q_c[2 * d_st]
+        new_length = encumbrance + q_m[2 * d_st] - q_c[2 * d_st]
         converged = np.max(np.abs(new_length - length)) < tolerance
         length = new_length
         if converged:
@@ -128,9 +133,18 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     else:  # pragma: no cover - the dropper weight is a small correction; this does not happen
         raise ShapeError("static shape finding did not converge")
     if np.any(length <= 0):
-        raise ParameterError("catenary.line.encumbrance", line.encumbrance,
+        name = "catenary.line.encumbrances" if line.encumbrances else "catenary.line.encumbrance"
+        raise ParameterError(name, list(line.encumbrances) if line.encumbrances else line.encumbrance,
                              f"too small: the messenger sags below the contact wire (shortest dropper "
                              f"{length.min():.3f} m)")
+    support_force, end_reaction_messenger = r_m[2:], r_m[:2]
+    if line.encumbrances:
+        # where the encumbrance changes, the messenger's reference line kinks at the support: its
+        # tension's vertical component there is carried by the support (and the line's ends)
+        slope = np.diff(enc_support) / np.diff(supports_x)
+        tension = params.messenger_wire.tension
+        support_force = support_force + tension * (slope[:-1] - slope[1:])
+        end_reaction_messenger = end_reaction_messenger + tension * np.array([-slope[0], slope[-1]])
 
     weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
     weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g
@@ -140,6 +154,6 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         messenger_offset=q_m[0::2], messenger_slope=q_m[1::2],
         dropper_length=length, dropper_force=dropper_force,
         steady_arm_force=r_c[n_end + n_d:] if held.size else np.zeros(interior.size),
-        support_force=r_m[2:],
-        end_reaction_contact=r_c[:2], end_reaction_messenger=r_m[:2],
+        support_force=support_force,
+        end_reaction_contact=r_c[:2], end_reaction_messenger=end_reaction_messenger,
         carried_weight=float(weight))

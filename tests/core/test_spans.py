@@ -1,0 +1,92 @@
+"""A line described span by span: unequal spans, their own droppers, a changing encumbrance."""
+import numpy as np
+import pytest
+
+from master.analysis import default_section
+from models.catenary.model import CatenaryModel
+from models.coupling.monolithic import MonolithicSolver
+from models.params import ParameterError
+from models.presets import load_preset
+from tests.helpers import CASE, run_direct, short_line
+
+LINE = "catenary.line"
+#: six spans of 55-65 m, the third with its own seven droppers, the encumbrance rising by 0.3 m
+SPANS = {f"{LINE}.n_spans": 6, f"{LINE}.span_lengths": [60.0, 55.0, 65.0, 58.0, 62.0, 60.0],
+         f"{LINE}.span_dropper_positions": [[5.0, 15.0, 25.0, 35.0, 45.0, 55.0], [5.0, 18.0, 31.0, 44.0, 50.0],
+                                            [4.0, 12.0, 22.0, 32.5, 43.0, 53.0, 61.0], [5.0, 20.0, 38.0, 53.0],
+                                            [5.0, 17.0, 31.0, 45.0, 57.0], [5.0, 15.0, 25.0, 35.0, 45.0, 55.0]],
+         f"{LINE}.encumbrances": [1.2, 1.2, 1.3, 1.4, 1.5, 1.5, 1.5]}
+
+
+def _line(**changes):
+    return short_line(spans=6, **{**SPANS, **changes})
+
+
+@pytest.mark.parametrize("holds", [True, False])
+def test_an_unequal_line_hangs_at_its_design_heights_and_balances_its_weight(holds):
+    preset = _line(**{"catenary.supports.steady_arm_holds_height": holds, f"{LINE}.presag": 0.03})
+    model = CatenaryModel(preset.catenary)
+    st, shape = model.stations, model.shape
+    assert np.allclose(st.x[st.support], np.concatenate([[0.0], np.cumsum(SPANS[f"{LINE}.span_lengths"])]))
+    expected_x = np.concatenate([s + np.array(d)
+                                 for s, d in zip(st.x[st.support], SPANS[f"{LINE}.span_dropper_positions"])])
+    assert np.allclose(st.x[st.dropper], expected_x)
+    assert list(np.bincount(st.dropper_span)) == [6, 5, 7, 4, 5, 6]
+    held = st.dropper if not holds else np.concatenate([st.dropper, st.support[1:-1]])
+    assert np.abs(shape.contact_offset[held] - st.design_offset[held]).max() < 1e-3
+    total = (shape.support_force.sum() + shape.steady_arm_force.sum() + shape.end_reaction_contact.sum()
+             + shape.end_reaction_messenger.sum())
+    assert total == pytest.approx(shape.carried_weight, rel=1e-3)
+    # the droppers reach up to the messenger's reference line: longer where the encumbrance is larger
+    enc = np.interp(st.x[st.dropper], st.x[st.support], SPANS[f"{LINE}.encumbrances"])
+    plain = CatenaryModel(preset.replace(**{f"{LINE}.encumbrances": ()}).catenary)
+    assert np.abs(shape.dropper_length - plain.shape.dropper_length - (enc - 1.2)).max() < 0.02
+    assert np.all(shape.dropper_force > 0)
+
+
+def test_equal_spans_described_span_by_span_are_the_uniform_line():
+    preset = short_line(**CASE)
+    line = preset.catenary.line
+    by_span = preset.replace(**{f"{LINE}.span_lengths": [line.span_length] * line.n_spans,
+                                f"{LINE}.span_dropper_positions": [list(line.dropper_positions)] * line.n_spans,
+                                f"{LINE}.encumbrances": [line.encumbrance] * (line.n_spans + 1)})
+    a, b = MonolithicSolver(preset).run(), MonolithicSolver(by_span).run()
+    assert np.abs(a.contact_force - b.contact_force).max() < 1e-9
+    assert np.abs(a.dropper_force - b.dropper_force).max() < 1e-9
+
+
+def test_an_unequal_line_runs_alike_in_the_co_simulation_and_the_monolithic_solver():
+    preset = _line(**{**CASE, "simulation.start_position": 60.0, "simulation.duration": 1.5})
+    mono = MonolithicSolver(preset).run()
+    assert np.abs(run_direct(preset) - mono.contact_force).max() < 1e-6
+    assert (mono.slack_droppers > 0).any()
+
+
+def test_the_analysis_takes_the_supports_where_they_are():
+    supports = np.concatenate([[0.0], np.cumsum([60.0, 55.0, 65.0, 58.0, 62.0, 60.0, 50.0, 70.0])])
+    # eight spans: two at each end left out, and three spans of run-in from the start
+    assert default_section(60.0, 8, 0.0, supports[-1], supports) == (supports[3], supports[-3])
+    assert default_section(60.0, 8, 30.0, supports[-1], supports) == (30.0 + supports[3], supports[-3])
+
+
+@pytest.mark.parametrize("changes, field", [
+    ({f"{LINE}.span_lengths": [60.0, 55.0]}, "span_lengths"),
+    ({f"{LINE}.span_lengths": [60.0, 55.0, 2.0, 58.0, 62.0, 60.0]}, "span_lengths[2]"),
+    ({f"{LINE}.span_dropper_positions": [[5.0]] * 5}, "span_dropper_positions"),
+    ({f"{LINE}.span_dropper_positions": [[5.0]] * 5 + [[5.0, 70.0]]}, "span_dropper_positions[5][1]"),
+    ({f"{LINE}.span_dropper_positions": [[5.0]] * 5 + [[30.0, 20.0]]}, "span_dropper_positions[5][1]"),
+    ({f"{LINE}.encumbrances": [1.2] * 6}, "encumbrances"),
+    ({f"{LINE}.encumbrances": [1.2] * 6 + [-1.0]}, "encumbrances[6]"),
+])
+def test_bad_span_parameters_are_refused_by_name(changes, field):
+    with pytest.raises(ParameterError) as err:
+        short_line(spans=6, **changes)
+    assert err.value.field == f"catenary.line.{field}"
+
+
+def test_a_span_list_of_k_id_needs_equal_dropper_counts():
+    with pytest.raises(ParameterError, match="spring_stiffness"):
+        _line(**{"catenary.droppers.spring_stiffness": [2e6] * 6})
+    ok = _line(**{"catenary.droppers.spring_stiffness": [2e6] * 33})          # one per dropper of the line
+    assert ok.catenary.droppers.spring_stiffness == (2e6,) * 33
+    assert load_preset("seed-350").catenary.line.uniform

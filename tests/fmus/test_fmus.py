@@ -423,3 +423,21 @@ def test_the_vehicle_fmu_restores_its_time_with_its_state(fmus):
         assert fmu.get_reals(["position", "position_2"]) == [120.0, 70.0]
         fmu.set_state(saved)
         assert fmu.get_reals(["position", "position_2"]) == [110.0, 60.0]
+
+
+def test_an_unequal_irregular_line_through_the_fmus_matches_monolithic(fmus, tmp_path):
+    """A line of unequal spans with their own droppers and encumbrances, its contact wire
+    deviated by a sinusoid: the FMUs read it from the preset file and Gauss–Seidel reproduces the
+    monolithic solver to 1e-6 N."""
+    from tests.core.test_spans import SPANS
+    preset = short_line(spans=6, **{**SPANS, "simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
+                                    "simulation.duration": 1.0,
+                                    "catenary.line.irregularity": {"sinusoids": [[35.0, 0.003, 0.5]]}})
+    path = _preset_file(tmp_path, preset)
+    sim = preset.simulation
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
+        cat_par, pan_par = fmu_parameters(preset, str(path))
+        res = cosimulate(FmuCatenary(c, cat_par), [FmuPantograph(p, pan_par[0])], Vehicle.of(preset),
+                         duration=preset.duration, options=CouplingOptions().for_time_step(sim.time_step))
+    mono = MonolithicSolver(preset).run().contact_force
+    assert np.abs(res.contact_force - mono).max() < 1e-6

@@ -16,19 +16,22 @@ class DofMap:
     """DOFs of the planar two-wire model.
 
     Per node: ``w`` (vertical, m) and ``t`` (rotation, rad), plus ``u`` (horizontal, m) first when
-    ``with_axial``. Both wires are pinned (``u`` and ``w`` fixed) at the first and last station;
-    constrained DOFs are removed and :meth:`index` returns -1 for them.
+    ``with_axial``. Both wires are pinned (``u`` and ``w`` fixed) at the first and last station
+    (``w`` kept with ``free_ends``); constrained DOFs are removed and :meth:`index` returns -1 for them.
     """
 
-    def __init__(self, n_stations: int, with_axial: bool):
+    def __init__(self, n_stations: int, with_axial: bool, free_ends: bool = False):
+        """``free_ends``: the wires' vertical DOFs at the line's ends are kept (an absorbing end
+        holds them with springs and dampers instead of pinning them)."""
         self.n_stations = n_stations
         self.components = ("u", "w", "t") if with_axial else ("w", "t")
         self.per_wire = len(self.components)
         self.per_station = 2 * self.per_wire
         n_full = n_stations * self.per_station
         fixed = np.zeros(n_full, dtype=bool)
+        pinned = [c for c in (("u", "w") if with_axial else ("w",)) if not (free_ends and c == "w")]
         for wire in (CONTACT, MESSENGER):
-            for comp in ("u", "w") if with_axial else ("w",):
+            for comp in pinned:
                 fixed[self._full(wire, comp, np.array([0, n_stations - 1]))] = True
         self.reduced = np.full(n_full, -1, dtype=np.int64)
         self.reduced[~fixed] = np.arange(int((~fixed).sum()))

@@ -110,7 +110,8 @@ class CatenaryModel:
         self.lumped_mass = lumped_mass
         self.stations: Stations = build_stations(params.line)
         self.shape: StaticShape = find_shape(params, self.stations)
-        self.dofs = DofMap(self.stations.n, with_axial=DROPPER_MODELS[self.dropper_model].axial_dofs)
+        self.dofs = DofMap(self.stations.n, with_axial=DROPPER_MODELS[self.dropper_model].axial_dofs,
+                           free_ends=params.line.ends == "absorbing")
         self._last_points: list = []
         self._last_element = 0
         self._xs = self.stations.x.tolist()            # plain floats: fast scalar comparisons
@@ -187,9 +188,23 @@ class CatenaryModel:
             ratio=np.concatenate([np.full(nd, 0.0 if d.tension_only else 1.0), np.full(ns, r_s)]),
             kind=np.concatenate([np.full(nd, DROPPER), np.full(ns, SUPPORT)]),
             owner=np.concatenate([np.arange(nd), np.arange(ns)]))
+        #: dampers outside Rayleigh's C = αM + βK: the absorbing ends (DOFs, N·s/m)
+        self.end_dampers = (np.zeros(0, dtype=np.int64), np.zeros(0))
+        if p.line.ends == "absorbing":
+            # the end supports as the interior ones (linear), and the wires running on beyond the
+            # line as semi-infinite strings: a damper of their impedance √(T·ρ)
+            ends = st.support[[0, -1]]
+            wc_end, wm_end = dm.index(CONTACT, "w", ends), dm.index(MESSENGER, "w", ends)
+            self.M = self.M + diagonal(wc_end, np.full(2, p.supports.steady_arm_mass), n)
+            k_lin = k_lin + diagonal(wc_end, np.full(2, p.supports.steady_arm_stiffness), n)
+            k_lin = k_lin + diagonal(wm_end, np.full(2, p.supports.messenger_stiffness), n)
+            impedance = [np.sqrt(w.tension * w.mass_per_length) for w in (p.contact_wire, p.messenger_wire)]
+            self.end_dampers = (np.concatenate([wc_end, wm_end]), np.repeat(impedance, 2))
         b = self.bilinear.matrix(n)
         self.K = (k_lin + b @ sp.diags(self.bilinear.stiffness) @ b.T).tocsr()
         self.C = (p.damping.rayleigh_alpha * self.M + beta * self.K).tocsr()
+        if self.end_dampers[0].size:
+            self.C = (self.C + diagonal(self.end_dampers[0], self.end_dampers[1], n)).tocsr()
         self.rayleigh = (p.damping.rayleigh_alpha, beta)
 
     # ---- geometry queries -----------------------------------------------------------------------

@@ -18,6 +18,8 @@ from models.params import (
 
 #: the most beam elements per wire a line may have
 MAX_ELEMENTS = 200_000
+#: how the wires end at the first and last support (LineGeometry.ends)
+END_CONDITIONS = ("pinned", "absorbing")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,10 @@ class LineGeometry:
     span_lengths: tuple[float, ...] = ()
     span_dropper_positions: tuple[tuple[float, ...], ...] = ()
     encumbrances: tuple[float, ...] = ()
+    #: the wires at the first and last support: ``pinned`` (they reflect the waves back), or
+    #: ``absorbing`` (held there by the support's springs, the steady arm's mass, and a damper
+    #: √(T·ρ) per wire, the impedance of the wire running on beyond the modelled line)
+    ends: str = "pinned"
 
     def __post_init__(self) -> None:
         if isinstance(self.n_spans, bool) or not isinstance(self.n_spans, int) or self.n_spans < 1:
@@ -71,6 +77,8 @@ class LineGeometry:
                 raise ParameterError(f"dropper_positions[{i}]", x, "positions must be strictly increasing")
             previous = x
         self._check_spans()
+        if self.ends not in END_CONDITIONS:
+            raise ParameterError("ends", self.ends, f"choose from {', '.join(END_CONDITIONS)}")
         check_positive("contact_wire_height", self.contact_wire_height)
         check_positive("encumbrance", self.encumbrance)
         check_non_negative("presag", self.presag)

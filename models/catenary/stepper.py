@@ -309,6 +309,9 @@ class CatenaryStepper(StepperBase):
         # rhs = [M K]·(coef·S): one small dense product, then one sparse product
         self._rhs_coef = np.stack([pm + self._alpha * pc, pk + self._beta * pc])
         self._mk = sp.hstack([model.M, model.K]).tocsr()
+        # dampers outside Rayleigh's C (the absorbing ends): their share of r_n, C_end·pc
+        self._pc = pc
+        self._end_dofs, self._end_c = model.end_dampers
         self._update = np.array([[c.d0, c.d1, c.d2], [c.c0, -c.c1, -c.c2]])
         self._state = np.zeros((3, n))
         self._bind()
@@ -413,7 +416,10 @@ class CatenaryStepper(StepperBase):
         cache.element = element
 
     def _known_rhs(self) -> np.ndarray:
-        return self._add_previous_loads(self._mk @ (self._rhs_coef @ self._state).ravel())
+        rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
+        if self._end_dofs.size:
+            rhs[self._end_dofs] += self._end_c * (self._pc @ self._state[:, self._end_dofs])
+        return self._add_previous_loads(rhs)
 
     def _contact(self, i: int, position: float, x_free: np.ndarray) -> tuple[ContactPoint, np.ndarray]:
         """Contact point ``i`` at ``position`` and its N·K_eff⁻¹·Nᵀ (its element's 4 × 4 block)."""

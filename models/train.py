@@ -9,16 +9,14 @@ it enters the line as the train runs on.
 """
 from __future__ import annotations
 
-import csv
-import io
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from models.interface import BaseMotion
 from models.pantograph.params import PantographParams
 from models.params import ParameterError, check_plausible
+from models.tables import csv_text, read_table
 
 #: the most pantographs a train takes (the catenary FMU has four contact ports)
 MAX_PANTOGRAPHS = 4
@@ -110,48 +108,18 @@ class RoofMotion:
 
 def roof_motion_text(source: str) -> str:
     """The CSV text of a roof-motion record: the text itself (several lines) or the file at ``source``."""
-    if "\n" in source:
-        return source
-    path = Path(source)
-    if not path.is_file():
-        raise ParameterError("train.roof_motion", source, "no such file")
-    try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ParameterError("train.roof_motion", source, f"cannot be read ({err})") from None
+    return csv_text("train.roof_motion", source)
 
 
 def load_roof_motion(source: str, pantographs: int) -> RoofMotion:
     """Read a roof-motion CSV (a path, or the CSV text): a header row, then ``time_s`` and one
     displacement column (m) per pantograph, or one column for all; times increasing."""
     name = "train.roof_motion"
-    rows = [r for r in csv.reader(io.StringIO(roof_motion_text(source))) if r and any(c.strip() for c in r)]
-    if len(rows) < 3:
-        raise ParameterError(name, source if "\n" not in source else "CSV text",
-                             "needs a header row and at least two samples")
-    header, body = rows[0], rows[1:]
-    columns = len(header) - 1
-    if columns not in (1, pantographs):
-        raise ParameterError(name, ", ".join(header), f"needs time_s and 1 or {pantographs} displacement columns "
-                             f"(one per pantograph), got {columns}")
-    where = source if "\n" not in source else "CSV text"
-    for number, row in enumerate(body, start=2):
-        if len(row) != columns + 1:
-            raise ParameterError(name, where, f"row {number} has {len(row)} values; every row needs {columns + 1} "
-                                 f"(as the header: {', '.join(header)})")
-    try:
-        data = np.array([[float(c) for c in r] for r in body])
-    except ValueError as err:
-        raise ParameterError(name, where, f"not numbers: {err}") from None
-    if not np.isfinite(data).all():
-        raise ParameterError(name, where, "holds a value that is not finite")
-    time = data[:, 0]
-    if not np.all(np.diff(time) > 0):
-        raise ParameterError(name, where, "times must increase")
-    z = data[:, 1:]
+    _, data = read_table(name, source, tuple(sorted({2, pantographs + 1})),
+                         f"time_s and 1 or {pantographs} displacement columns (one per pantograph)")
+    time, z = data[:, 0], data[:, 1:]
     if np.abs(z).max() > 1.0:
         raise ParameterError(name, float(np.abs(z).max()), "a roof displacement above 1 m is not plausible")
-    if columns == 1:
+    if z.shape[1] == 1:
         z = np.repeat(z, pantographs, axis=1)
     return RoofMotion(time, z)
-

@@ -11,16 +11,14 @@ the droppers' lengths realize it, and the wire between them hangs as physics mak
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
 from models.params import ParameterError, check_non_negative, check_plausible, check_positive
+from models.tables import csv_text, read_table
 
 
 @dataclass(frozen=True)
@@ -103,40 +101,14 @@ class IrregularityParams:
 
 def profile_text(source: str) -> str:
     """The CSV text of a profile: the text itself (several lines) or the file at ``source``."""
-    if "\n" in source:
-        return source
-    path = Path(source)
-    if not path.is_file():
-        raise ParameterError("profile", source, "no such file")
-    try:
-        return path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as err:
-        raise ParameterError("profile", source, f"cannot be read ({err})") from None
+    return csv_text("profile", source)
 
 
 @lru_cache(maxsize=8)
 def _read_profile(source: str) -> tuple[np.ndarray, np.ndarray]:
     """(positions, deviations) of a profile CSV (a path, or the text itself): a header row, then
     ``position_m, deviation_m`` rows with positions increasing."""
-    name = "profile"
-    where = source if "\n" not in source else "CSV text"
-    text = profile_text(source)
-    rows = [r for r in csv.reader(io.StringIO(text)) if r and any(c.strip() for c in r)]
-    if len(rows) < 3:
-        raise ParameterError(name, where, "needs a header row (position_m, deviation_m) and at least two points")
-    body = rows[1:]
-    for number, row in enumerate(body, start=2):
-        if len(row) != 2:
-            raise ParameterError(name, where, f"row {number} has {len(row)} values; every row needs 2 "
-                                 "(position_m, deviation_m)")
-    try:
-        data = np.array([[float(c) for c in r] for r in body])
-    except ValueError as err:
-        raise ParameterError(name, where, f"not numbers: {err}") from None
-    if not np.isfinite(data).all():
-        raise ParameterError(name, where, "holds a value that is not finite")
-    if not np.all(np.diff(data[:, 0]) > 0):
-        raise ParameterError(name, where, "positions must increase")
+    _, data = read_table("profile", source, (2,), "position_m, deviation_m")
     if np.abs(data[:, 1]).max() > 0.1:
-        raise ParameterError(name, float(np.abs(data[:, 1]).max()), "a deviation above 0.1 m is not plausible")
+        raise ParameterError("profile", float(np.abs(data[:, 1]).max()), "a deviation above 0.1 m is not plausible")
     return data[:, 0], data[:, 1]

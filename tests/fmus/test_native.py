@@ -383,22 +383,28 @@ def _run_script_in_python(script: str) -> np.ndarray:
     return np.array(rows)
 
 
-def test_the_fmus_run_in_a_c_host_without_ld_preload(fmus, tmp_path):
-    """A C host (tests/fmus/chost.c, no Python in it, no LD_PRELOAD) runs vehicle, catenary and
-    pantograph coupled, under a non-ASCII folder, and gets what the same loop gets through fmpy."""
+def _c_host_and_fmpy(fmus, tmp_path, preset, folder: str, duration: float = 0.2):
+    """The coupled run of ``preset`` in the C host (no LD_PRELOAD, the FMUs extracted under
+    ``folder``) and the same loop through fmpy: their output rows."""
     exe = _chost(tmp_path)
-    preset = short_line()
     preset_path = tmp_path / "line.toml"
     preset_path.write_text(preset.to_toml())
-    duration = 0.2
     script_c = tmp_path / "c.txt"
-    script_c.write_text(_script(fmus, tmp_path / "Zürich-ü", preset, preset_path, duration))
+    script_c.write_text(_script(fmus, tmp_path / folder, preset, preset_path, duration))
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
     proc = subprocess.run([str(exe), str(script_c)], capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     in_c = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
     in_python = _run_script_in_python(_script(fmus, tmp_path / "py", preset, preset_path, duration))
-    assert in_c.shape == in_python.shape == (round(duration / preset.simulation.time_step), 3)
+    return in_c, in_python
+
+
+def test_the_fmus_run_in_a_c_host_without_ld_preload(fmus, tmp_path):
+    """A C host (tests/fmus/chost.c, no Python in it, no LD_PRELOAD) runs vehicle, catenary and
+    pantograph coupled, under a non-ASCII folder, and gets what the same loop gets through fmpy."""
+    preset = short_line()
+    in_c, in_python = _c_host_and_fmpy(fmus, tmp_path, preset, "Zürich-ü")
+    assert in_c.shape == in_python.shape == (round(0.2 / preset.simulation.time_step), 3)
     assert np.array_equal(in_c, in_python)
     assert 50.0 < in_c[:, 1].mean() < 500.0                        # a pressed pantograph
 
@@ -407,19 +413,9 @@ def test_two_pantographs_run_in_a_c_host(fmus, tmp_path):
     """Two instances of the pantograph FMU (each extracted on its own) on the catenary's ports 1
     and 2, the vehicle giving both positions: the C host gets what the same loop gets through
     fmpy, and both pantographs press."""
-    exe = _chost(tmp_path)
     preset = short_line(**{"train.pantographs": 2, "train.spacing": 30.0, "simulation.start_position": 60.0})
-    preset_path = tmp_path / "line.toml"
-    preset_path.write_text(preset.to_toml())
-    duration = 0.2
-    script_c = tmp_path / "c.txt"
-    script_c.write_text(_script(fmus, tmp_path / "c", preset, preset_path, duration))
-    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME")}
-    proc = subprocess.run([str(exe), str(script_c)], capture_output=True, text=True, timeout=600, env=env)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    in_c = np.loadtxt(proc.stdout.splitlines(), delimiter=",")
-    in_python = _run_script_in_python(_script(fmus, tmp_path / "py", preset, preset_path, duration))
-    assert in_c.shape == in_python.shape == (round(duration / preset.simulation.time_step), 4)
+    in_c, in_python = _c_host_and_fmpy(fmus, tmp_path, preset, "c")
+    assert in_c.shape == in_python.shape == (round(0.2 / preset.simulation.time_step), 4)
     assert np.array_equal(in_c, in_python)
     assert 50.0 < in_c[:, 1].mean() < 500.0 and 50.0 < in_c[:, 2].mean() < 500.0
 

@@ -76,7 +76,7 @@ def _stations_by_span(line: LineGeometry) -> Stations:
     """:func:`build_stations` for a line described span by span."""
     supports_x = line.support_positions()
     xs: list[np.ndarray] = []
-    xi_all: list[np.ndarray] = []
+    sag_all: list[np.ndarray] = []
     support: list[int] = []
     dropper: list[int] = []
     dropper_span: list[int] = []
@@ -91,12 +91,12 @@ def _stations_by_span(line: LineGeometry) -> Stations:
         dropper_span.extend([i] * len(droppers))
         dropper_index.extend(range(len(droppers)))
         xs.append(supports_x[i] + span_x[:-1])
-        xi_all.append(span_x[:-1] / length)
+        xi = span_x[:-1] / length
+        sag_all.append(-4.0 * line.span_presags()[i] * xi * (1.0 - xi))
         count += span_x.size - 1
     support.append(count)
     x = np.append(np.concatenate(xs), supports_x[-1])
-    xi = np.append(np.concatenate(xi_all), 1.0)
-    design = -4.0 * line.presag * xi * (1.0 - xi)
+    design = np.append(np.concatenate(sag_all), 0.0)
     if not line.irregularity.none:
         design = design + line.irregularity.deviation(x, line.length)
     return Stations(x=x, support=np.array(support), dropper=np.array(dropper, dtype=np.int64),

@@ -55,6 +55,8 @@ class LineGeometry:
     span_lengths: tuple[float, ...] = ()
     span_dropper_positions: tuple[tuple[float, ...], ...] = ()
     encumbrances: tuple[float, ...] = ()
+    #: each span's presag, m (none: presag in every span)
+    presags: tuple[float, ...] = ()
     #: the wires at the first and last support: ``pinned`` (they reflect the waves back), or
     #: ``absorbing`` (held there by the support's springs, the steady arm's mass, and a damper
     #: √(T·ρ) per wire, the impedance of the wire running on beyond the modelled line)
@@ -133,11 +135,19 @@ class LineGeometry:
             for i, e in enumerate(self.encumbrances):
                 check_positive(f"encumbrances[{i}]", e)
                 check_plausible(f"encumbrances[{i}]", e, 0.1, 5.0, "m")
+        if self.presags:
+            if len(self.presags) != n:
+                raise ParameterError("presags", list(self.presags), f"needs {n} values, one per span (n_spans)")
+            enc = self.support_encumbrances()
+            for i, sag in enumerate(self.presags):
+                check_non_negative(f"presags[{i}]", sag)
+                if sag >= min(enc[i], enc[i + 1]):
+                    raise ParameterError(f"presags[{i}]", sag, "must be below the encumbrance at the span's supports")
 
     @property
     def uniform(self) -> bool:
         """Whether the line is n_spans equal spans (no span-by-span description)."""
-        return not (self.span_lengths or self.span_dropper_positions or self.encumbrances)
+        return not (self.span_lengths or self.span_dropper_positions or self.encumbrances or self.presags)
 
     def lengths(self) -> tuple[float, ...]:
         """Each span's length, m."""
@@ -157,6 +167,10 @@ class LineGeometry:
         if not self.span_lengths:
             return np.arange(self.n_spans + 1) * self.span_length
         return np.concatenate([[0.0], np.cumsum(self.lengths())])
+
+    def span_presags(self) -> np.ndarray:
+        """Each span's presag, m."""
+        return np.array(self.presags, dtype=float) if self.presags else np.full(self.n_spans, self.presag)
 
     def support_encumbrances(self) -> np.ndarray:
         """The encumbrance at every support, m."""

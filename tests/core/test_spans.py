@@ -90,3 +90,19 @@ def test_a_span_list_of_k_id_needs_equal_dropper_counts():
     ok = _line(**{"catenary.droppers.spring_stiffness": [2e6] * 33})          # one per dropper of the line
     assert ok.catenary.droppers.spring_stiffness == (2e6,) * 33
     assert load_preset("seed-350").catenary.line.uniform
+
+
+def test_each_span_may_have_its_own_presag():
+    """Presag per span: the contact wire hangs at each span's parabola, held at the droppers."""
+    presags = [0.0, 0.04, 0.0, 0.06, 0.02, 0.0]
+    model = CatenaryModel(_line(**{f"{LINE}.presags": presags}).catenary)
+    st, shape = model.stations, model.shape
+    support_x = st.x[st.support]
+    for i, sag in enumerate(presags):
+        mine = st.dropper[st.dropper_span == i]
+        xi = (st.x[mine] - support_x[i]) / (support_x[i + 1] - support_x[i])
+        assert np.allclose(shape.contact_offset[mine], -4.0 * sag * xi * (1 - xi), atol=1e-9)
+    with pytest.raises(ParameterError, match=r"presags\[1\]"):
+        _line(**{f"{LINE}.presags": [0.0, 1.25, 0.0, 0.0, 0.0, 0.0]})
+    with pytest.raises(ParameterError, match="presags"):
+        _line(**{f"{LINE}.presags": [0.0, 0.01]})

@@ -180,17 +180,26 @@ def support_uplift(support_x: np.ndarray, uplift: np.ndarray, section: tuple[flo
     return per_support, float(uplift[:, inside].max()) if inside.any() else float("nan")
 
 
-def passage_uplift(support_x: np.ndarray, uplift: np.ndarray, positions: np.ndarray, index: int) -> np.ndarray:
-    """Per registration point the largest uplift (m) during pantograph ``index``'s passage: while it
-    is the pantograph nearest the support (``positions``: (nt, p), one column per pantograph; with
-    one pantograph, the whole run). NaN where it never is."""
-    out = np.full(support_x.size, np.nan)
+def passage_uplift(support_x: np.ndarray, uplift: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """Per pantograph and registration point (shape (p, ns)) the largest uplift (m) during that
+    pantograph's passage: while it is the pantograph nearest the support (``positions``: (nt, p),
+    one column per pantograph; with one pantograph, the whole run). NaN where it never is."""
+    out = np.full((positions.shape[1], support_x.size), np.nan)
     for i, x in enumerate(support_x):
-        distance = np.abs(positions - x)
-        mine = np.argmin(distance, axis=1) == index
-        if mine.any():
-            out[i] = float(uplift[mine, i].max())
+        nearest = np.argmin(np.abs(positions - x), axis=1)
+        for k in range(positions.shape[1]):
+            mine = nearest == k
+            if mine.any():
+                out[k, i] = float(uplift[mine, i].max())
     return out
+
+
+def pantograph_blocks(summary: dict[str, Any]) -> list[dict[str, Any]]:
+    """The per-pantograph blocks of a summary (one of a results folder written before them: its
+    one pantograph, from the top-level blocks)."""
+    return summary.get("pantographs") or [{"index": 1, "offset_m": 0.0, "contact_force": summary["contact_force"],
+                                           "analysis_section_m": summary["analysis_section_m"],
+                                           "uplift_at_support_max": summary["uplift_at_support_max"]}]
 
 
 def line_start(position: np.ndarray) -> float:
@@ -209,24 +218,27 @@ def line_supports(line: Any) -> Supports | None:
 
 
 def pantograph_statistics(series: dict[str, np.ndarray], span_length: float, n_spans: int,
-                          section: tuple[float, float] | None = None,
-                          supports: Supports | None = None) -> list[dict[str, Any]]:
+                          section: tuple[float, float] | None = None, supports: Supports | None = None,
+                          passages: np.ndarray | None = None) -> list[dict[str, Any]]:
     """One block per pantograph (leading first): its offset behind the leading one, its analysis
     section (the default one of its own run over the line, unless ``section`` is given), the 0–20 Hz
     statistics of its contact force there, the largest uplift at a support of the section during its
-    passage (while it is the pantograph nearest the support), and its per-span statistics."""
+    passage (while it is the pantograph nearest the support; ``passages``: :func:`passage_uplift`
+    when the caller has it), and its per-span statistics."""
     t = series["time"]
     positions = series.get("positions", series["position"][:, None])
     forces = series.get("contact_forces", series["contact_force"][:, None])
     offsets = series.get("pantograph_offset", np.zeros(positions.shape[1]))
     filtered = lowpass(forces, float(t[1] - t[0]))
-    sx, uplift = series["support_x"], series["support_uplift"]
+    sx = series["support_x"]
+    if passages is None:
+        passages = passage_uplift(sx, series["support_uplift"], positions)
     out = []
     for k in range(positions.shape[1]):
         x, f = positions[:, k], forces[:, k]
         sec = section if section is not None else default_section(span_length, n_spans, line_start(x), float(x[-1]),
                                                                   supports)
-        passage = passage_uplift(sx, uplift, positions, k)
+        passage = passages[k]
         inside = (sx >= sec[0]) & (sx <= sec[1]) & np.isfinite(passage)
         out.append({"index": k + 1, "offset_m": float(offsets[k]), "analysis_section_m": [float(sec[0]), float(sec[1])],
                     "contact_force": contact_statistics(t, x, f, sec, filtered[:, k]),
@@ -244,13 +256,12 @@ def analyze(series: dict[str, np.ndarray], span_length: float, n_spans: int,
     default section unless ``section`` is given; every support has its largest uplift over the run
     and during each pantograph's passage."""
     t, x = series["time"], series["position"]
-    pantographs = pantograph_statistics(series, span_length, n_spans, section, supports)
+    positions = series.get("positions", x[:, None])
+    passages = passage_uplift(series["support_x"], series["support_uplift"], positions)
+    pantographs = pantograph_statistics(series, span_length, n_spans, section, supports, passages)
     leading = pantographs[0]
     lo, hi = leading["analysis_section_m"]
     per_support, _ = support_uplift(series["support_x"], series["support_uplift"], (lo, hi))
-    positions = series.get("positions", x[:, None])
-    passages = [passage_uplift(series["support_x"], series["support_uplift"], positions, k)
-                for k in range(positions.shape[1])]
     for i, entry in enumerate(per_support):
         entry["uplift_max_per_passage"] = [_finite_or_none(p[i]) for p in passages]
     uplift_max = leading["uplift_at_support_max"]

@@ -69,9 +69,8 @@ def format_summary(summary: dict[str, Any], out: Path) -> str:
     uplift, droppers, timing."""
     inp = summary["inputs"]
     t = summary["timing"]
-    pans = summary.get("pantographs") or [{"index": 1, "offset_m": 0.0, "contact_force": summary["contact_force"],
-                                           "analysis_section_m": summary["analysis_section_m"],
-                                           "uplift_at_support_max": summary["uplift_at_support_max"]}]
+    from master.analysis import pantograph_blocks
+    pans = pantograph_blocks(summary)
     slack = sum(1 for d in summary["droppers"] if d["slack_time"] > 0.0)
     lines = [f"{inp['preset']}, {inp['dropper_model']} droppers, {inp['speed_kmh']:g} km/h, "
              f"{t['simulated_s']:.2f} s simulated ({inp.get('solver', '')}"

@@ -12,17 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from master.analysis import CUTOFF_HZ, lowpass
+from master.analysis import CUTOFF_HZ, lowpass, pantograph_blocks
 from master.html import page, pyplot, save_figure, table
 from master.results import ResultsFolder
 from models.params import ParameterError
-
-
-def _pantographs(summary: dict[str, Any]) -> list[dict[str, Any]]:
-    """The per-pantograph blocks of a summary (a results folder of before them: the one pantograph)."""
-    return summary.get("pantographs") or [{"index": 1, "offset_m": 0.0, "contact_force": summary["contact_force"],
-                                           "analysis_section_m": summary["analysis_section_m"],
-                                           "uplift_at_support_max": summary["uplift_at_support_max"]}]
 
 
 def _which(block: dict[str, Any]) -> str:
@@ -47,7 +40,7 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
 
     positions = s.get("positions", x[:, None])
     forces = s.get("contact_forces", f[:, None])
-    pans = _pantographs(summ)
+    pans = pantograph_blocks(summ)
     count = positions.shape[1]
     irregular = "contact_irregularity" in s and bool(np.any(s["contact_irregularity"]))
     rows = count + irregular
@@ -158,7 +151,7 @@ def write_report(folder: str | Path, span: int = 3, title: str | None = None,
     figures(res, res.path / "figures", span)
     summ, inp = res.summary, res.summary["inputs"]
     cf = summ["contact_force"]
-    pans = _pantographs(summ)
+    pans = pantograph_blocks(summ)
     lo, hi = summ["analysis_section_m"]
     parts = [f"<h1>{html.escape(title or 'Pantograph–catenary run')}</h1>",
              (f"<p>Preset <b>{html.escape(str(inp.get('preset')))}</b>, "

@@ -45,7 +45,7 @@ from models.pantograph.model import PantographModel
 from models.params import ParameterError
 from models.presets import Preset
 from models.timegrid import step_count, whole_multiple
-from models.train import RoofMotion, load_roof_motion
+from models.train import Vehicle
 
 Coupling = Literal["gauss-seidel", "jacobi"]
 COUPLINGS: tuple[str, ...] = get_args(Coupling)
@@ -102,41 +102,6 @@ class PantographPort(Protocol):
     def get_state(self) -> Any: ...
     def set_state(self, state: Any) -> None: ...
     def free_state(self, state: Any) -> None: ...
-
-
-NO_BASE_MOTION = BaseMotion(0.0, 0.0)
-
-
-@dataclass(frozen=True)
-class Vehicle:
-    """Constant speed (m/s), the leading pantograph from a start position (m), the others at
-    ``offsets`` behind it (m, 0 first), and the car-roof motion under each (None: none)."""
-
-    start: float
-    speed: float
-    offsets: tuple[float, ...] = (0.0,)
-    roof: RoofMotion | None = None
-
-    @classmethod
-    def of(cls, preset: Preset) -> Vehicle:
-        """The vehicle of ``preset``: its speed, start position and train."""
-        sim, train = preset.simulation, preset.train
-        roof = load_roof_motion(train.roof_motion, train.pantographs) if train.roof_motion is not None else None
-        return cls(sim.start_position, sim.speed, preset.offsets, roof)
-
-    @property
-    def count(self) -> int:
-        return len(self.offsets)
-
-    def position(self, t: float) -> float:
-        """The leading pantograph's position at ``t``, m."""
-        return self.start + self.speed * t
-
-    def positions(self, t: float) -> list[float]:
-        return [self.start - d + self.speed * t for d in self.offsets]
-
-    def base(self, t: float, index: int = 0) -> BaseMotion:
-        return NO_BASE_MOTION if self.roof is None else self.roof.base(t, index)
 
 
 # ---- in-process ports ---------------------------------------------------------------------------

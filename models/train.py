@@ -1,5 +1,6 @@
 """The train under the line: how many pantographs are raised, how far apart, which pantograph each
-is, and the vertical motion of the car roof under each (a recorded CSV).
+is, and the vertical motion of the car roof under each (a recorded CSV); :class:`Vehicle` moves
+them (for the co-simulation master and the monolithic solver alike).
 
 The leading pantograph runs at ``simulation.start_position`` and is the preset's ``[pantograph]``;
 the trailing ones follow at the offsets the spacing gives, each the leading one's table repeated
@@ -10,6 +11,7 @@ it enters the line as the train runs on.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +19,9 @@ from models.interface import BaseMotion
 from models.pantograph.params import PantographParams
 from models.params import ParameterError, check_plausible
 from models.tables import csv_text, read_table
+
+if TYPE_CHECKING:
+    from models.presets import Preset
 
 #: the most pantographs a train takes (the catenary FMU has four contact ports)
 MAX_PANTOGRAPHS = 4
@@ -123,3 +128,38 @@ def load_roof_motion(source: str, pantographs: int) -> RoofMotion:
     if z.shape[1] == 1:
         z = np.repeat(z, pantographs, axis=1)
     return RoofMotion(time, z)
+
+
+NO_BASE_MOTION = BaseMotion(0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Constant speed (m/s), the leading pantograph from a start position (m), the others at
+    ``offsets`` behind it (m, 0 first), and the car-roof motion under each (None: none)."""
+
+    start: float
+    speed: float
+    offsets: tuple[float, ...] = (0.0,)
+    roof: RoofMotion | None = None
+
+    @classmethod
+    def of(cls, preset: Preset) -> Vehicle:
+        """The vehicle of ``preset``: its speed, start position and train."""
+        sim, train = preset.simulation, preset.train
+        roof = load_roof_motion(train.roof_motion, train.pantographs) if train.roof_motion is not None else None
+        return cls(sim.start_position, sim.speed, preset.offsets, roof)
+
+    @property
+    def count(self) -> int:
+        return len(self.offsets)
+
+    def position(self, t: float) -> float:
+        """The leading pantograph's position at ``t``, m."""
+        return self.start + self.speed * t
+
+    def positions(self, t: float) -> list[float]:
+        return [self.start - d + self.speed * t for d in self.offsets]
+
+    def base(self, t: float, index: int = 0) -> BaseMotion:
+        return NO_BASE_MOTION if self.roof is None else self.roof.base(t, index)

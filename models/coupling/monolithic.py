@@ -18,13 +18,10 @@ from models.catenary.stepper import CatenaryStepper, HeadStep, Stepper
 from models.coupling.record import CatenaryProbe, RunInfo, RunResult
 from models.coupling.start import PantographStatics, static_equilibrium
 from models.integrators import GeneralizedAlpha
-from models.interface import BaseMotion
 from models.pantograph.model import PantographModel, PantographStepper
 from models.presets import Preset
 from models.timegrid import on_line, step_count, whole_multiple
-from models.train import load_roof_motion
-
-NO_BASE_MOTION = BaseMotion(0.0, 0.0)
+from models.train import Vehicle
 
 Progress = Callable[[int, int], None]
 """progress(step, n_steps), called now and then."""
@@ -49,9 +46,8 @@ class MonolithicSolver:
         count = len(self.pantographs)
         self.cat_step: Stepper[Any] = stepper(self.catenary, self.dt, self.scheme, count)
         self.pan_steps = tuple(PantographStepper(m, self.dt, self.scheme) for m in self.pantographs)
-        self.roof = (load_roof_motion(preset.train.roof_motion, count) if preset.train.roof_motion is not None
-                     else None)
-        self.statics = tuple(PantographStatics.of(m, sim.speed_kmh, *self._base(0.0, i))
+        self.vehicle = Vehicle.of(preset)
+        self.statics = tuple(PantographStatics.of(m, sim.speed_kmh, *self.vehicle.base(0.0, i))
                              for i, m in enumerate(self.pantographs))
         self.n_steps = step_count(preset.duration, self.dt)
         out = sim.output_step
@@ -66,9 +62,6 @@ class MonolithicSolver:
     def pan_step(self) -> PantographStepper:
         """The leading pantograph's stepper."""
         return self.pan_steps[0]
-
-    def _base(self, t: float, index: int) -> BaseMotion:
-        return NO_BASE_MOTION if self.roof is None else self.roof.base(t, index)
 
     def start(self) -> None:
         """Put the catenary and the pantographs in their coupled static equilibrium at the start."""
@@ -102,10 +95,10 @@ class MonolithicSolver:
         for n in range(self.n_steps):
             t1 = (n + 1) * self.dt
             positions = [on_line(x0 + v * t1, length) for x0 in starts]
-            if self.roof is not None:
+            if self.vehicle.roof is not None:
                 # as the co-simulation's pantograph takes it: the motion at t_n, its velocity held
                 for i in range(count):
-                    base = self._base(n * self.dt, i)
+                    base = self.vehicle.base(n * self.dt, i)
                     loads[i] = self.pantographs[i].load(uplift[i], base.base_displacement
                                                         + base.base_velocity * self.dt, base.base_velocity)
             heads = [HeadStep(s.predict(load), s.compliance, k) for s, load, k in zip(steps, loads, stiffness,

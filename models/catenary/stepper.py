@@ -501,11 +501,7 @@ class CatenaryStepper(StepperBase):
                 act = forces > 0.0
             else:
                 forces, act = solve_lcp(a_cc, q_c, self._active[m:])
-            q = p.q
-            for point, force in zip(p.contacts, forces, strict=True):
-                if force:
-                    q = q + point.btg * force
-            if self._feasible(q):
+            if self._feasible(self._element_offsets(p, forces)):
                 self._active[m:] = act
                 return self._complete(p, self._zero_m, forces)
         q = np.empty(m + k)

@@ -72,9 +72,9 @@ class CatenarySlave:
     Several ports: the next-step heights are affine in all the contact forces, z = z0 + C·F with a
     symmetric C; port i publishes its own compliance C_ii and the predicted height z0_i with the
     other ports' terms taken at their last forces, Σ_{j≠i} C_ij·F_j. C_ij is at round-off for
-    pantographs 10 m or more apart (``max_cross_compliance`` records the largest C_ij/√(C_ii·C_jj)
-    met), so each pantograph solving its own contact reproduces the coupled step; closer, the
-    cross terms lag by one step.
+    pantographs 10 m or more apart (``benchmarks/multiple.py`` measures C_ij/√(C_ii·C_jj)), so each
+    pantograph solving its own contact reproduces the coupled step; closer, the cross terms lag by
+    one step.
     """
 
     def __init__(self, preset: Preset, *, monitor_span: int = 3):
@@ -100,7 +100,6 @@ class CatenarySlave:
         self._next: StepPrediction | None = None
         self.predicted_heights = np.zeros(self.contacts)
         self.wire_compliances = np.zeros(self.contacts)
-        self.max_cross_compliance = 0.0
         self._outputs: tuple[WireSignals, ...] | None = None
 
     # ---- life cycle -----------------------------------------------------------------------------
@@ -155,10 +154,6 @@ class CatenarySlave:
             return
         cross = c - np.diag(self.wire_compliances)
         self.predicted_heights = z0 + cross @ np.array(self.forces)
-        scale = np.sqrt(np.outer(self.wire_compliances, self.wire_compliances))
-        ratio = np.abs(cross)[scale > 0] / scale[scale > 0]
-        if ratio.size:
-            self.max_cross_compliance = max(self.max_cross_compliance, float(ratio.max()))
 
     def do_step(self, step: float, inputs: Sequence[CatenaryInputs]) -> None:
         """Advance by ``step`` (a whole number of internal steps); ``inputs``: one record per port."""

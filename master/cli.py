@@ -218,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _resolve_preset(args: argparse.Namespace):
     from models.presets import DROPPER_LOADS, load_preset
+    from models.train import train_changes
     preset = load_preset(args.preset)
     changes: dict[str, object] = dict(DROPPER_LOADS) if args.dropper_loads else {}
     if args.dropper:
@@ -228,10 +229,7 @@ def _resolve_preset(args: argparse.Namespace):
         changes["simulation.duration"] = args.duration
     if args.time_step is not None:
         changes["simulation.time_step"] = args.time_step
-    if args.pantographs is not None:
-        changes["train.pantographs"] = args.pantographs
-    if args.spacing is not None:
-        changes["train.spacing"] = args.spacing
+    changes.update(train_changes(args.pantographs, args.spacing))
     changes.update(_parse_set(args.set))
     return preset.replace(**changes)
 

@@ -11,7 +11,7 @@ it enters the line as the train runs on.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -82,6 +82,17 @@ class TrainParams:
         if index == 0 or not self.trailing:
             return leading
         return self.trailing[index - 1]
+
+
+def train_changes(pantographs: int | None, spacing: float | None) -> dict[str, Any]:
+    """The preset changes (dotted name -> value) that raise ``pantographs`` at ``spacing`` (m); a
+    None keeps the preset's own."""
+    changes: dict[str, Any] = {}
+    if pantographs is not None:
+        changes["train.pantographs"] = pantographs
+    if spacing is not None:
+        changes["train.spacing"] = spacing
+    return changes
 
 
 @dataclass(frozen=True)

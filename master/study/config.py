@@ -116,13 +116,11 @@ class StudyConfig:
     def cases(self) -> dict[CaseKey, Case]:
         """(model, speed, k_id or None for the preset's) -> case."""
         from models.presets import DROPPER_LOADS
+        from models.train import train_changes
         common: dict[str, Any] = dict(DROPPER_LOADS) if self.dropper_loads else {}
         if self.duration is not None:
             common["simulation.duration"] = self.duration
-        if self.pantographs is not None:
-            common["train.pantographs"] = self.pantographs
-        if self.spacing is not None:
-            common["train.spacing"] = self.spacing
+        common.update(train_changes(self.pantographs, self.spacing))
         out: dict[CaseKey, Case] = {}
         for model in MODELS:
             for v in self.speeds:

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from models.catenary import elements as el
-from models.catenary.assembly import CONTACT, MESSENGER, DofMap
+from models.catenary.assembly import CONTACT, DofMap
 
 Blocks = list[tuple[np.ndarray, np.ndarray]]
 """(global DOFs (ne, k), element matrices (ne, k, k)) pairs."""
@@ -38,8 +38,8 @@ class DropperSite:
 
     EA (N), EI (N·m²), mass_per_length (kg/m), axial_stiffness (N/m or None), spring_stiffness
     (k_id of every dropper, N/m), spring_end_masses: the dropper parameters; length (m) and
-    static_force (N) per dropper from the shape finding; nodes: the station of each dropper; dofs:
-    the DOF map."""
+    static_force (N) per dropper from the shape finding; nodes: the station of each dropper;
+    hangs_from: the wire above each dropper (the messenger, or a stitch wire); dofs: the DOF map."""
 
     EA: float
     EI: float
@@ -50,11 +50,12 @@ class DropperSite:
     length: np.ndarray
     static_force: np.ndarray
     nodes: np.ndarray
+    hangs_from: np.ndarray
     dofs: DofMap
 
     def vertical_dofs(self) -> np.ndarray:
-        """(nd, 2): the contact-wire and messenger vertical DOFs of each dropper."""
-        return np.stack([self.dofs.index(CONTACT, "w", self.nodes), self.dofs.index(MESSENGER, "w", self.nodes)],
+        """(nd, 2): the contact-wire and upper-wire vertical DOFs of each dropper."""
+        return np.stack([self.dofs.index(CONTACT, "w", self.nodes), self.dofs.index(self.hangs_from, "w", self.nodes)],
                         axis=1)
 
     def structural_stiffness(self) -> np.ndarray:
@@ -90,7 +91,7 @@ def beam(site: DropperSite) -> DropperElements:
     t[:3, :3] = t[3:, 3:] = _FRAME_ROTATION
     dm, nodes = site.dofs, site.nodes
     dofs = np.stack([dm.index(CONTACT, c, nodes) for c in ("u", "w", "t")]
-                    + [dm.index(MESSENGER, c, nodes) for c in ("u", "w", "t")], axis=1)
+                    + [dm.index(site.hangs_from, c, nodes) for c in ("u", "w", "t")], axis=1)
     return DropperElements(axial_stiffness=site.structural_stiffness(),
                            stiffness=[(dofs, t.T @ k_loc @ t)], mass=[(dofs, t.T @ m_loc @ t)])
 

@@ -1,10 +1,11 @@
-"""Stations (node positions shared by both wires) of a line of equal spans."""
+"""Stations (node positions shared by the wires) of a line, and where the stitch wires run."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
+from models.catenary.assembly import MESSENGER, STITCH
 from models.catenary.params import LineGeometry
 
 
@@ -15,7 +16,10 @@ class Stations:
     x: positions, m, shape (ns,); support: station index of each support, shape (n_spans + 1,);
     dropper: station index of each dropper, shape (nd,); dropper_span, dropper_index: the span
     (0-based) and the position in its span (0-based) of each dropper; design_offset: contact wire
-    design offset from its support height (minus the presag, plus the irregularity), m, shape (ns,).
+    design offset from its support height (minus the presag, plus the irregularity), m, shape (ns,);
+    dropper_wire: the wire each dropper hangs from (MESSENGER, or STITCH within a stitch wire);
+    stitch_ends: the stations of the two clamps of each stitch wire, shape (n_stitch, 2) (none on a
+    simple catenary).
     """
 
     x: np.ndarray
@@ -24,6 +28,8 @@ class Stations:
     dropper_span: np.ndarray
     dropper_index: np.ndarray
     design_offset: np.ndarray
+    dropper_wire: np.ndarray
+    stitch_ends: np.ndarray
 
     @property
     def n(self) -> int:
@@ -34,13 +40,14 @@ class Stations:
         return np.diff(self.x)
 
 
-def build_stations(line: LineGeometry) -> Stations:
+def build_stations(line: LineGeometry, stitch_length: float | None = None) -> Stations:
     """Place nodes on every support and dropper, and split each gap between them into
     ``max(1, round(gap / element_length))`` equal elements, or into elements graded towards the
     droppers when ``clamp_element_length`` is set (:meth:`LineGeometry.gap_element_sizes`); a line
-    described span by span gets each span's own length and droppers."""
-    if not line.uniform:
-        return _stations_by_span(line)
+    described span by span gets each span's own length and droppers. With a stitch wire of
+    ``stitch_length`` (m) at every interior support, its clamps are nodes too."""
+    if not line.uniform or stitch_length is not None:
+        return _stations_by_span(line, stitch_length)
     marks = np.concatenate([[0.0], np.asarray(line.dropper_positions), [line.span_length]])
     span_x, n_el = _span_stations(marks, line.gap_element_sizes())
     per_span = span_x.size - 1
@@ -57,7 +64,8 @@ def build_stations(line: LineGeometry) -> Stations:
         design = design + line.irregularity.deviation(x, line.length)
     return Stations(x=x, support=support, dropper=dropper,
                     dropper_span=np.repeat(spans, nd), dropper_index=np.tile(np.arange(nd), line.n_spans),
-                    design_offset=design)
+                    design_offset=design, dropper_wire=np.full(dropper.size, MESSENGER),
+                    stitch_ends=np.zeros((0, 2), dtype=np.int64))
 
 
 def _span_stations(marks: np.ndarray, sizes: list[list[float]]) -> tuple[np.ndarray, np.ndarray]:
@@ -72,8 +80,8 @@ def _span_stations(marks: np.ndarray, sizes: list[list[float]]) -> tuple[np.ndar
     return np.concatenate(local), n_el
 
 
-def _stations_by_span(line: LineGeometry) -> Stations:
-    """:func:`build_stations` for a line described span by span."""
+def _stations_by_span(line: LineGeometry, stitch_length: float | None = None) -> Stations:
+    """:func:`build_stations` for a line described span by span (or stitched)."""
     supports_x = line.support_positions()
     xs: list[np.ndarray] = []
     sag_all: list[np.ndarray] = []
@@ -81,15 +89,18 @@ def _stations_by_span(line: LineGeometry) -> Stations:
     dropper: list[int] = []
     dropper_span: list[int] = []
     dropper_index: list[int] = []
+    clamp: list[int] = []
     count = 0
     for i, length in enumerate(line.lengths()):
-        droppers = line.span_droppers(i)
-        marks = np.array([0.0, *droppers, length])
-        span_x, n_el = _span_stations(marks, line.gap_element_sizes(i))
+        marks, is_dropper = line.span_marks(i, stitch_length)
+        span_x, n_el = _span_stations(np.array(marks), line.gap_element_sizes(i, stitch_length))
+        mark_station = count + np.concatenate([[0], np.cumsum(n_el)])
         support.append(count)
-        dropper.extend(count + np.cumsum(n_el)[:-1])
-        dropper_span.extend([i] * len(droppers))
-        dropper_index.extend(range(len(droppers)))
+        dropper.extend(mark_station[1:-1][np.array(is_dropper[1:-1], dtype=bool)])
+        clamp.extend(mark_station[1:-1][~np.array(is_dropper[1:-1], dtype=bool)])
+        n_droppers = len(line.span_droppers(i))
+        dropper_span.extend([i] * n_droppers)
+        dropper_index.extend(range(n_droppers))
         xs.append(supports_x[i] + span_x[:-1])
         xi = span_x[:-1] / length
         sag_all.append(-4.0 * line.span_presags()[i] * xi * (1.0 - xi))
@@ -99,6 +110,20 @@ def _stations_by_span(line: LineGeometry) -> Stations:
     design = np.append(np.concatenate(sag_all), 0.0)
     if not line.irregularity.none:
         design = design + line.irregularity.deviation(x, line.length)
-    return Stations(x=x, support=np.array(support), dropper=np.array(dropper, dtype=np.int64),
+    drop = np.array(dropper, dtype=np.int64)
+    wire = np.full(drop.size, MESSENGER)
+    ends = np.zeros((0, 2), dtype=np.int64)
+    if stitch_length is not None:
+        half = 0.5 * stitch_length
+        interior = np.array(support[1:-1], dtype=np.int64)
+        # each clamp's station (a clamp that falls on a dropper is that dropper's station)
+        left = [int(np.argmin(np.abs(x - (x[s] - half)))) for s in interior]
+        right = [int(np.argmin(np.abs(x - (x[s] + half)))) for s in interior]
+        ends = np.stack([left, right], axis=1).astype(np.int64) if interior.size else ends
+        for a, b in ends:
+            wire[(drop > a) & (drop < b)] = STITCH
+        assert set(clamp) <= set(ends.ravel().tolist())
+    return Stations(x=x, support=np.array(support), dropper=drop,
                     dropper_span=np.array(dropper_span, dtype=np.int64),
-                    dropper_index=np.array(dropper_index, dtype=np.int64), design_offset=design)
+                    dropper_index=np.array(dropper_index, dtype=np.int64), design_offset=design,
+                    dropper_wire=wire, stitch_ends=ends)

@@ -28,11 +28,13 @@ from models.catenary import elements as el
 from models.catenary.assembly import (
     CONTACT,
     MESSENGER,
+    STITCH,
     DofMap,
     assemble_matrix,
     assemble_vector,
     diagonal,
     wire_element_dofs,
+    wire_elements,
 )
 from models.catenary.droppers import DROPPER_MODELS, DropperSite
 from models.catenary.geometry import Stations, build_stations
@@ -108,24 +110,31 @@ class CatenaryModel:
         self.dropper_model = check_dropper_model(dropper_model)
         #: diagonal (HRZ-lumped) mass instead of the consistent one, for solvers that need M⁻¹ sparse
         self.lumped_mass = lumped_mass
-        self.stations: Stations = build_stations(params.line)
+        stitch = params.stitch_wire
+        self.stations: Stations = build_stations(params.line, stitch.length if stitch else None)
         self.shape: StaticShape = find_shape(params, self.stations)
         self.dofs = DofMap(self.stations.n, with_axial=DROPPER_MODELS[self.dropper_model].axial_dofs,
-                           free_ends=params.line.ends == "absorbing")
+                           free_ends=params.line.ends == "absorbing", stitch_ends=self.stations.stitch_ends)
         self._last_points: list = []
         self._last_element = 0
         self._xs = self.stations.x.tolist()            # plain floats: fast scalar comparisons
         self._assemble()
 
     # ---- assembly -------------------------------------------------------------------------------
+    def _wires(self) -> list[tuple[int, WireParams]]:
+        """The model's wires: contact, messenger and, on a stitched line, the stitch wire."""
+        p = self.params
+        wires = [(CONTACT, p.contact_wire), (MESSENGER, p.messenger_wire)]
+        return wires + [(STITCH, p.stitch_wire.wire)] if p.stitch_wire else wires
+
     def _wire(self, wire_id: int, wire: WireParams) -> tuple[list, list]:
-        le = self.stations.element_lengths
+        s = wire_elements(self.dofs, wire_id)
+        le = self.stations.element_lengths[s]
         dofs = wire_element_dofs(self.dofs, wire_id)
         k = el.beam_bending_stiffness(le, wire.EI) + el.beam_geometric_stiffness(le, wire.tension)
         m = el.beam_mass(le, wire.mass_per_length)
         ks, ms = [(dofs, k)], [(dofs, m)]
         if "u" in self.dofs.components:
-            s = np.arange(self.stations.n - 1)
             ax = np.stack([self.dofs.index(wire_id, "u", s), self.dofs.index(wire_id, "u", s + 1)], axis=1)
             ks.append((ax, el.bar_stiffness(le, wire.EA / le)))
             ms.append((ax, el.bar_mass(le, wire.mass_per_length)))
@@ -140,7 +149,7 @@ class CatenaryModel:
         site = DropperSite(EA=d.EA, EI=d.EI, mass_per_length=d.mass_per_length, axial_stiffness=d.axial_stiffness,
                            spring_stiffness=np.empty(0), spring_end_masses=d.spring_end_masses,
                            length=self.shape.dropper_length, static_force=self.shape.dropper_force,
-                           nodes=self.stations.dropper, dofs=self.dofs)
+                           nodes=self.stations.dropper, hangs_from=self.stations.dropper_wire, dofs=self.dofs)
         k_id = d.spring_stiffnesses(site.structural_stiffness(), self.params.line.droppers_per_span)
         return dataclasses.replace(site, spring_stiffness=k_id)
 
@@ -148,12 +157,12 @@ class CatenaryModel:
         p, st, dm = self.params, self.stations, self.dofs
         n = dm.n
         ks, ms = [], []
-        for wire_id, wire in ((CONTACT, p.contact_wire), (MESSENGER, p.messenger_wire)):
+        for wire_id, wire in self._wires():
             k_, m_ = self._wire(wire_id, wire)
             ks += k_
             ms += m_
         d = p.droppers
-        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
+        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(st.dropper_wire, "w", st.dropper)
         #: what the selected dropper model adds (models.catenary.droppers)
         self.droppers = DROPPER_MODELS[self.dropper_model].build(self._dropper_site())
         ks += self.droppers.stiffness
@@ -164,6 +173,9 @@ class CatenaryModel:
         w_arm = dm.index(CONTACT, "w", interior)
         lumped = [(wc, d.clamp_mass_contact + end_mass), (wm, d.clamp_mass_messenger + end_mass),
                   (w_arm, np.full(w_arm.size, p.supports.steady_arm_mass))]
+        if p.stitch_wire:
+            clamps = dm.index(MESSENGER, "w", st.stitch_ends.ravel())
+            lumped.append((clamps, np.full(clamps.size, p.stitch_wire.clamp_mass)))
         if self.lumped_mass:
             ms = [(a, _hrz(b, a.shape[1], self.dofs.components)) for a, b in ms]
         self.M = sum((assemble_matrix(a, b, n) for a, b in ms), sp.csr_matrix((n, n)))
@@ -285,12 +297,16 @@ class CatenaryModel:
         g, n = p.gravity, dm.n
         le = st.element_lengths
         f = np.zeros(n)
-        for wire_id, wire in ((CONTACT, p.contact_wire), (MESSENGER, p.messenger_wire)):
-            f += assemble_vector(wire_element_dofs(dm, wire_id), el.beam_uniform_load(le, -wire.mass_per_length * g), n)
+        for wire_id, wire in self._wires():
+            f += assemble_vector(wire_element_dofs(dm, wire_id),
+                                 el.beam_uniform_load(le[wire_elements(dm, wire_id)], -wire.mass_per_length * g), n)
         half = 0.5 * p.droppers.mass_per_length * self.shape.dropper_length * g
-        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(MESSENGER, "w", st.dropper)
+        wc, wm = dm.index(CONTACT, "w", st.dropper), dm.index(st.dropper_wire, "w", st.dropper)
         f += assemble_vector(wc, -(half + p.droppers.clamp_mass_contact * g), n)
         f += assemble_vector(wm, -(half + p.droppers.clamp_mass_messenger * g), n)
         arms = st.support[1:-1]
         f += assemble_vector(dm.index(CONTACT, "w", arms), np.full(arms.size, -p.supports.steady_arm_mass * g), n)
+        if p.stitch_wire:
+            clamps = dm.index(MESSENGER, "w", st.stitch_ends.ravel())
+            f += assemble_vector(clamps, np.full(clamps.size, -p.stitch_wire.clamp_mass * g), n)
         return f

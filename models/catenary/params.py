@@ -194,14 +194,30 @@ class LineGeometry:
             return self.elements_per_span() * self.n_spans
         return sum(sum(len(g) for g in self.gap_element_sizes(i)) for i in range(self.n_spans))
 
-    def gap_element_sizes(self, span: int = 0) -> list[list[float]]:
-        """The element lengths of each gap of span ``span`` (0-based) between its supports and
-        droppers, in order (graded towards the droppers when ``clamp_element_length`` is set), m."""
+    def gap_element_sizes(self, span: int = 0, stitch_length: float | None = None) -> list[list[float]]:
+        """The element lengths of each gap of span ``span`` (0-based) between its supports,
+        droppers and stitch-wire clamps (:meth:`span_marks`), in order (graded towards the droppers
+        when ``clamp_element_length`` is set), m."""
         from models.catenary.mesh import gap_sizes
-        marks = [0.0, *self.span_droppers(span), self.lengths()[span]]
-        last = len(marks) - 2
+        marks, is_dropper = self.span_marks(span, stitch_length)
         return [gap_sizes(b - a, self.element_length, self.clamp_element_length, self.grading_ratio,
-                          left=i > 0, right=i < last) for i, (a, b) in enumerate(zip(marks, marks[1:]))]
+                          left=is_dropper[i], right=is_dropper[i + 1])
+                for i, (a, b) in enumerate(zip(marks, marks[1:]))]
+
+    def span_marks(self, span: int, stitch_length: float | None = None) -> tuple[list[float], list[bool]]:
+        """The positions in span ``span`` where a node must fall (m from its left support: the
+        supports, the droppers and, with a stitch wire of ``stitch_length`` at every interior
+        support, its clamps), and whether each is a dropper."""
+        length = self.lengths()[span]
+        points = {x: True for x in self.span_droppers(span)}
+        if stitch_length is not None:
+            half = 0.5 * stitch_length
+            clamps = ([half] if span > 0 else []) + ([length - half] if span < self.n_spans - 1 else [])
+            for clamp in clamps:
+                if not any(abs(clamp - x) < 1e-9 for x in points):
+                    points[clamp] = False
+        marks = sorted(points)
+        return [0.0, *marks, length], [False, *(points[x] for x in marks), False]
 
     def elements_per_span(self) -> int:
         """The number of wire elements in a span."""
@@ -229,6 +245,40 @@ class WireParams:
         check_plausible("tension", self.tension, 500.0, 200_000.0, "N")
         check_non_negative("EI", self.EI)
         check_positive("EA", self.EA)
+
+
+@dataclass(frozen=True)
+class StitchWireParams:
+    """A stitch wire at every interior support: a short tensioned wire clamped to the messenger at
+    ``length / 2`` on either side of the support, passing under the support, from which the
+    droppers within its length hang (instead of from the messenger).
+
+    length: clamp to clamp, m; tension: its installed tension, N; mass_per_length: kg/m; EI: N·m²;
+    EA: N (the beam dropper model's horizontal DOFs); clamp_mass: each clamp on the messenger, kg.
+    """
+
+    length: float
+    tension: float
+    mass_per_length: float
+    EI: float = 10.0
+    EA: float = 3.5e6
+    clamp_mass: float = 0.2
+
+    def __post_init__(self) -> None:
+        check_positive("length", self.length)
+        check_plausible("length", self.length, 1.0, 60.0, "m")
+        check_positive("tension", self.tension)
+        check_plausible("tension", self.tension, 500.0, 50_000.0, "N")
+        check_positive("mass_per_length", self.mass_per_length)
+        check_plausible("mass_per_length", self.mass_per_length, 0.05, 10.0, "kg/m")
+        check_non_negative("EI", self.EI)
+        check_positive("EA", self.EA)
+        check_non_negative("clamp_mass", self.clamp_mass)
+
+    @property
+    def wire(self) -> WireParams:
+        """The stitch wire as a tensioned wire."""
+        return WireParams(mass_per_length=self.mass_per_length, tension=self.tension, EI=self.EI, EA=self.EA)
 
 
 @dataclass(frozen=True)
@@ -348,9 +398,17 @@ class CatenaryParams:
     supports: SupportParams = SupportParams()
     damping: DampingParams = DampingParams()
     gravity: float = 9.81
+    #: a stitch wire at every interior support (none: a simple catenary)
+    stitch_wire: StitchWireParams | None = None
 
     def __post_init__(self) -> None:
         check_range("gravity", self.gravity, 0.0, 100.0)
+        if self.stitch_wire is not None:
+            shortest = min(self.line.lengths())
+            if self.stitch_wire.length >= shortest:
+                raise ParameterError("stitch_wire.length", self.stitch_wire.length,
+                                     f"must be shorter than the shortest span ({shortest:g} m): the stitch "
+                                     "wires of neighbouring supports would overlap")
         try:                                    # a list of k_id must fit the line's droppers
             self.droppers.spring_stiffnesses(np.ones(sum(self.line.dropper_counts())), self.line.droppers_per_span)
         except ParameterError as err:

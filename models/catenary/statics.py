@@ -16,6 +16,11 @@ measured from straight reference lines through the supports:
    the droppers' weight and the dropper forces: the reactions are the support forces;
 3. dropper length = encumbrance + messenger offset − contact-wire offset.
 
+On a stitched line step 2 solves the messenger and the stitch wires together: each stitch wire is
+a tensioned beam clamped to the messenger at its two ends (its vertical displacement there is the
+messenger's), loaded by its weight and by the droppers that hang from it, with its offsets measured
+from the messenger's reference line; its clamps load the messenger.
+
 Dropper weight depends on dropper length, so steps 1–3 repeat until the lengths settle (a few
 passes). The dynamic model is then written about this equilibrium: displacement zero is the static
 state and the dynamic run starts from it without transient.
@@ -28,7 +33,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import spsolve
 
-from models.catenary.assembly import assemble_matrix, assemble_vector
+from models.catenary.assembly import STITCH, assemble_matrix, assemble_vector
 from models.catenary.elements import beam_bending_stiffness, beam_geometric_stiffness, beam_uniform_load
 from models.catenary.geometry import Stations
 from models.catenary.params import CatenaryParams, WireParams
@@ -48,7 +53,9 @@ class StaticShape:
     (tension, taken at the contact wire end): shape (nd,); steady_arm_force, support_force: upward
     static force of each interior steady arm on the contact wire and of each interior support on the
     messenger, shape (n_spans - 1,); end_reaction_contact / end_reaction_messenger: upward reactions
-    at the two pinned line ends, shape (2,); carried_weight: total weight of the catenary, N.
+    at the two pinned line ends, shape (2,); carried_weight: total weight of the catenary, N;
+    stitch_offset / stitch_slope: the stitch wires' offsets from the messenger's reference line and
+    slopes at every station (NaN where no stitch wire runs), shape (ns,).
     """
 
     contact_offset: np.ndarray
@@ -62,17 +69,62 @@ class StaticShape:
     end_reaction_contact: np.ndarray
     end_reaction_messenger: np.ndarray
     carried_weight: float
+    stitch_offset: np.ndarray
+    stitch_slope: np.ndarray
 
 
 def _wire_system(stations: Stations, wire: WireParams, gravity: float) -> tuple[sp.csr_matrix, np.ndarray]:
     """Bending + tension stiffness and self-weight load of one wire on DOFs [w0, θ0, w1, θ1, ...]."""
-    le = stations.element_lengths
     s = np.arange(stations.n - 1)
     dofs = np.stack([2 * s, 2 * s + 1, 2 * s + 2, 2 * s + 3], axis=1)
-    k = beam_bending_stiffness(le, wire.EI) + beam_geometric_stiffness(le, wire.tension)
-    n = 2 * stations.n
-    load = assemble_vector(dofs, beam_uniform_load(le, -wire.mass_per_length * gravity), n)
+    return _beam_system(stations.element_lengths, dofs, wire, gravity, 2 * stations.n)
+
+
+def _beam_system(length: np.ndarray, dofs: np.ndarray, wire: WireParams, gravity: float, n: int
+                 ) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Bending + tension stiffness and self-weight load of beam elements of ``length`` on ``dofs``
+    (ne, 4), in a system of n DOFs."""
+    k = beam_bending_stiffness(length, wire.EI) + beam_geometric_stiffness(length, wire.tension)
+    load = assemble_vector(dofs, beam_uniform_load(length, -wire.mass_per_length * gravity), n)
     return assemble_matrix(dofs, k, n), load
+
+
+@dataclass(frozen=True)
+class _HangingWires:
+    """The messenger (DOFs [w0, θ0, w1, θ1, ...] at every station) and the stitch wires (their DOFs
+    appended) as one static system: stiffness, self-weight load, and the vertical DOF of the
+    stitch wire at every station (-1 where none runs; the messenger's at its clamps)."""
+
+    stiffness: sp.csr_matrix
+    load: np.ndarray
+    stitch_w: np.ndarray
+    stitch_t: np.ndarray
+
+
+def _hanging_wires(params: CatenaryParams, stations: Stations) -> _HangingWires:
+    g, ns = params.gravity, stations.n
+    stitch_w = np.full(ns, -1, dtype=np.int64)
+    stitch_t = np.full(ns, -1, dtype=np.int64)
+    n = 2 * ns
+    for a, b in stations.stitch_ends:
+        inner = np.arange(a + 1, b)
+        stitch_w[[a, b]] = 2 * np.array([a, b])
+        stitch_w[inner] = n + np.arange(inner.size)
+        n += inner.size
+        stitch_t[a:b + 1] = n + np.arange(b + 1 - a)
+        n += b + 1 - a
+    s = np.arange(ns - 1)
+    k, load = _wire_system(stations, params.messenger_wire, g)
+    if n > 2 * ns:
+        k = sp.block_diag([k, sp.csr_matrix((n - 2 * ns, n - 2 * ns))]).tocsr()
+        load = np.append(load, np.zeros(n - 2 * ns))
+    if params.stitch_wire is not None:
+        e = s[(stitch_t[s] >= 0) & (stitch_t[s + 1] >= 0)]
+        dofs = np.stack([stitch_w[e], stitch_t[e], stitch_w[e + 1], stitch_t[e + 1]], axis=1)
+        k_s, load_s = _beam_system(stations.element_lengths[e], dofs, params.stitch_wire.wire, g, n)
+        k, load = k + k_s, load + load_s
+        load[2 * stations.stitch_ends.ravel()] -= params.stitch_wire.clamp_mass * g
+    return _HangingWires(stiffness=k.tocsr(), load=load, stitch_w=stitch_w, stitch_t=stitch_t)
 
 
 def _solve_prescribed(k: sp.csr_matrix, load: np.ndarray, fixed: np.ndarray, values: np.ndarray
@@ -95,7 +147,8 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     drop = params.droppers
     line = params.line
     k_c, load_c0 = _wire_system(stations, params.contact_wire, g)
-    k_m, load_m0 = _wire_system(stations, params.messenger_wire, g)
+    hanging = _hanging_wires(params, stations)
+    k_m, load_m0 = hanging.stiffness, hanging.load
     d_st = stations.dropper
     interior = stations.support[1:-1]
     ends = stations.support[[0, -1]]
@@ -108,6 +161,8 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     values_c = np.concatenate([stations.design_offset[ends], stations.design_offset[d_st],
                                stations.design_offset[held]])
     fixed_m = np.concatenate([2 * ends, 2 * interior])
+    # the vertical DOF of the wire each dropper hangs from
+    hang = np.where(stations.dropper_wire == STITCH, hanging.stitch_w[d_st], 2 * d_st)
 
     # the encumbrance at each dropper: linear between its span's supports (the messenger's straight
     # reference line through its supports)
@@ -123,9 +178,9 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         n_end, n_d = 2, d_st.size
         dropper_force = r_c[n_end:n_end + n_d]
         load_m = load_m0.copy()
-        load_m[2 * d_st] -= dropper_force + half_weight + drop.clamp_mass_messenger * g
+        np.subtract.at(load_m, hang, dropper_force + half_weight + drop.clamp_mass_messenger * g)
         q_m, r_m = _solve_prescribed(k_m, load_m, fixed_m, np.zeros(fixed_m.size))
-        new_length = encumbrance + q_m[2 * d_st] - q_c[2 * d_st]
+        new_length = encumbrance + q_m[hang] - q_c[2 * d_st]
         converged = np.max(np.abs(new_length - length)) < tolerance
         length = new_length
         if converged:
@@ -149,11 +204,20 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
     weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g
     weight += drop.mass_per_length * length.sum() * g + interior.size * params.supports.steady_arm_mass * g
+    stitch = params.stitch_wire
+    if stitch is not None:
+        x = stations.x
+        ends_x = x[stations.stitch_ends]
+        weight += (stitch.mass_per_length * float((ends_x[:, 1] - ends_x[:, 0]).sum())
+                   + stitch.clamp_mass * stations.stitch_ends.size) * g
+    runs = hanging.stitch_w >= 0
+    stitch_offset = np.where(runs, q_m[np.maximum(hanging.stitch_w, 0)], np.nan)
+    stitch_slope = np.where(runs, q_m[np.maximum(hanging.stitch_t, 0)], np.nan)
     return StaticShape(
         contact_offset=q_c[0::2], contact_slope=q_c[1::2],
-        messenger_offset=q_m[0::2], messenger_slope=q_m[1::2],
+        messenger_offset=q_m[0:2 * stations.n:2], messenger_slope=q_m[1:2 * stations.n:2],
         dropper_length=length, dropper_force=dropper_force,
         steady_arm_force=r_c[n_end + n_d:] if held.size else np.zeros(interior.size),
         support_force=support_force,
         end_reaction_contact=r_c[:2], end_reaction_messenger=end_reaction_messenger,
-        carried_weight=float(weight))
+        carried_weight=float(weight), stitch_offset=stitch_offset, stitch_slope=stitch_slope)

@@ -8,12 +8,13 @@ steps; the catenary co-simulation unit at every internal step (and writes the ro
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from models.catenary.assembly import STITCH
 from models.catenary.model import DROPPER, SUPPORT, CatenaryModel
 from models.catenary.stepper import Floats, Stepper
 from models.presets import Preset
@@ -49,7 +50,8 @@ class Recorder:
 class LineLayout:
     """Where the recorded droppers and supports are: dropper position (m), span and index in its
     span (0-based), static force (N); interior support (registration point) positions (m); and
-    the contact wire's static shape and irregularity along the line."""
+    the contact wire's static shape and irregularity along the line; which droppers hang from a
+    stitch wire."""
 
     dropper_x: np.ndarray
     dropper_span: np.ndarray
@@ -61,6 +63,9 @@ class LineLayout:
     station_x: np.ndarray
     contact_static_height: np.ndarray
     contact_irregularity: np.ndarray
+    #: whether each dropper hangs from a stitch wire (else from the messenger); results written
+    #: before stitch wires existed have none: every dropper hangs from the messenger
+    dropper_on_stitch: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @classmethod
     def of(cls, model: CatenaryModel) -> LineLayout:
@@ -68,14 +73,15 @@ class LineLayout:
         line = model.params.line
         return cls(st.x[st.dropper], st.dropper_span.copy(), st.dropper_index.copy(),
                    model.shape.dropper_force.copy(), st.x[st.support[1:-1]], st.x.copy(),
-                   model.shape.contact_offset.copy(), line.irregularity.deviation(st.x, line.length))
+                   model.shape.contact_offset.copy(), line.irregularity.deviation(st.x, line.length),
+                   st.dropper_wire == STITCH)
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
     @classmethod
     def from_arrays(cls, data: dict[str, np.ndarray]) -> LineLayout:
-        return cls(**{k: np.asarray(data[k]) for k in cls.__dataclass_fields__})
+        return cls(**{k: np.asarray(data[k]) for k in cls.__dataclass_fields__ if k in data})
 
 
 class CatenaryProbe:
@@ -237,6 +243,6 @@ class RunResult:
                     dropper_span=lay.dropper_span + 1, dropper_index=lay.dropper_index + 1,
                     dropper_static_force=lay.dropper_static_force, support_x=lay.support_x,
                     station_x=lay.station_x, contact_static_height=lay.contact_static_height,
-                    contact_irregularity=lay.contact_irregularity,
+                    contact_irregularity=lay.contact_irregularity, dropper_on_stitch=lay.dropper_on_stitch,
                     support_uplift=self.support_uplift, support_force=self.support_force,
                     slack_droppers=self.slack_droppers)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
+import typing
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -137,7 +138,7 @@ class Preset:
         Several changes are applied together and the result checked once, so that changes valid only
         together (``train.pantographs`` with a ``train.spacing`` list, or with a longer
         ``simulation.duration``) can be made in one call, in any order."""
-        if len(dotted) == 1:
+        if len(dotted) == 1 and not _through_unset(self, next(iter(dotted))):
             ((key, value),) = dotted.items()
             return replace_path(self, key, value)
         return self._changed(dotted)
@@ -229,9 +230,41 @@ def _plain(value: Any) -> Any:
 
 
 def _lookup(record: Any, dotted: str) -> Any:
+    """The value at ``dotted`` (AttributeError for an unknown name). Under an optional table that
+    is not set (``catenary.stitch_wire`` on a simple catenary) the names of its record are known,
+    and their values None."""
     for part in dotted.split("."):
-        record = getattr(record, part)
-    return record
+        if record is None:
+            raise AttributeError(part)
+        if isinstance(record, type):                  # within an unset optional table
+            fields = {f.name: f for f in dataclasses.fields(record)}
+            if part not in fields:
+                raise AttributeError(part)
+            record = _optional_record(typing.get_type_hints(record)[part])
+            continue
+        value = getattr(record, part)
+        if value is None and dataclasses.is_dataclass(record):
+            value = _optional_record(typing.get_type_hints(type(record))[part])
+        record = value
+    return None if isinstance(record, type) else record
+
+
+def _optional_record(hint: Any) -> type | None:
+    """The record type of an optional table's type hint (``X | None`` with X a dataclass), else None."""
+    args = [a for a in typing.get_args(hint) if a is not type(None)]
+    if len(args) == 1 and isinstance(args[0], type) and dataclasses.is_dataclass(args[0]):
+        return args[0]
+    return None
+
+
+def _through_unset(record: Any, dotted: str) -> bool:
+    """Whether ``dotted`` names a parameter inside an optional table that is not set."""
+    *parents, _ = dotted.split(".")
+    for part in parents:
+        record = getattr(record, part, None)
+        if record is None:
+            return True
+    return False
 
 
 def check_parameter_name(preset: Preset, dotted: str) -> None:

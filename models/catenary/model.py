@@ -257,11 +257,34 @@ class CatenaryModel:
         return wire_element_dofs(self.dofs, CONTACT)
 
     def static_height(self, x: float) -> tuple[float, float]:
-        """Static height of the contact wire above its support height at x, and its slope."""
+        """Static height of the contact wire at x above its design height at the first support, and
+        its slope."""
         _, n, dn, e = self.contact_point(x)
-        vals = np.array([self.shape.contact_offset[e], self.shape.contact_slope[e],
-                         self.shape.contact_offset[e + 1], self.shape.contact_slope[e + 1]])
+        vals = self.static_element_values[e]
         return float(n @ vals), float(dn @ vals)
+
+    def static_heights(self) -> np.ndarray:
+        """The static contact wire's height at every station (:meth:`static_height`), m."""
+        vals = self.static_element_values
+        return np.append(vals[:, 0], vals[-1, 2])
+
+    @cached_property
+    def static_element_values(self) -> np.ndarray:
+        """The static contact wire on every element's Hermite DOFs [w1, θ1, w2, θ2], shape (ne, 4):
+        its offset from the reference line, plus the reference line (the straight line through the
+        design heights at the supports, measured from the first one's)."""
+        sh = self.shape
+        vals = np.stack([sh.contact_offset[:-1], sh.contact_slope[:-1], sh.contact_offset[1:], sh.contact_slope[1:]],
+                        axis=1)
+        line = self.params.line
+        if line.contact_wire_heights:
+            x, heights = self.stations.x, line.support_heights()
+            supports_x = x[self.stations.support]
+            reference = np.interp(x, supports_x, heights - heights[0])
+            span = np.clip(np.searchsorted(supports_x, x[:-1], side="right") - 1, 0, line.n_spans - 1)
+            slope = (np.diff(heights) / np.diff(supports_x))[span]
+            vals = vals + np.stack([reference[:-1], slope, reference[1:], slope], axis=1)
+        return vals
 
     def wire_displacement(self, q: np.ndarray, x: float) -> tuple[float, float]:
         """Dynamic displacement and slope of the contact wire at x for the DOF vector q."""

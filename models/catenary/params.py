@@ -57,6 +57,10 @@ class LineGeometry:
     encumbrances: tuple[float, ...] = ()
     #: each span's presag, m (none: presag in every span)
     presags: tuple[float, ...] = ()
+    #: the contact wire's design height at every support, m (n_spans + 1 values; none:
+    #: contact_wire_height at all): between supports the wire follows the straight line through
+    #: them, the messenger that line raised by the encumbrance
+    contact_wire_heights: tuple[float, ...] = ()
     #: the wires at the first and last support: ``pinned`` (they reflect the waves back), or
     #: ``absorbing`` (held there by the support's springs, the steady arm's mass, and a damper
     #: √(T·ρ) per wire, the impedance of the wire running on beyond the modelled line)
@@ -135,6 +139,12 @@ class LineGeometry:
             for i, e in enumerate(self.encumbrances):
                 check_positive(f"encumbrances[{i}]", e)
                 check_plausible(f"encumbrances[{i}]", e, 0.1, 5.0, "m")
+        if self.contact_wire_heights:
+            if len(self.contact_wire_heights) != n + 1:
+                raise ParameterError("contact_wire_heights", list(self.contact_wire_heights),
+                                     f"needs {n + 1} values, one per support (n_spans + 1)")
+            for i, h in enumerate(self.contact_wire_heights):
+                check_plausible(f"contact_wire_heights[{i}]", h, 2.0, 10.0, "m")
         if self.presags:
             if len(self.presags) != n:
                 raise ParameterError("presags", list(self.presags), f"needs {n} values, one per span (n_spans)")
@@ -147,7 +157,8 @@ class LineGeometry:
     @property
     def uniform(self) -> bool:
         """Whether the line is n_spans equal spans (no span-by-span description)."""
-        return not (self.span_lengths or self.span_dropper_positions or self.encumbrances or self.presags)
+        return not (self.span_lengths or self.span_dropper_positions or self.encumbrances or self.presags
+                    or self.contact_wire_heights)
 
     def lengths(self) -> tuple[float, ...]:
         """Each span's length, m."""
@@ -171,6 +182,12 @@ class LineGeometry:
     def span_presags(self) -> np.ndarray:
         """Each span's presag, m."""
         return np.array(self.presags, dtype=float) if self.presags else np.full(self.n_spans, self.presag)
+
+    def support_heights(self) -> np.ndarray:
+        """The contact wire's design height at every support, m."""
+        if self.contact_wire_heights:
+            return np.array(self.contact_wire_heights, dtype=float)
+        return np.full(self.n_spans + 1, self.contact_wire_height)
 
     def support_encumbrances(self) -> np.ndarray:
         """The encumbrance at every support, m."""

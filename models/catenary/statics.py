@@ -127,6 +127,13 @@ def _hanging_wires(params: CatenaryParams, stations: Stations) -> _HangingWires:
     return _HangingWires(stiffness=k.tocsr(), load=load, stitch_w=stitch_w, stitch_t=stitch_t)
 
 
+def _kink_forces(supports_x: np.ndarray, heights: np.ndarray, tension: float) -> tuple[np.ndarray, np.ndarray]:
+    """The upward forces that hold a wire of ``tension`` where its straight reference line through
+    ``heights`` at the supports kinks: at each interior support, and at the two line ends."""
+    slope = np.diff(heights) / np.diff(supports_x)
+    return tension * (slope[:-1] - slope[1:]), tension * np.array([-slope[0], slope[-1]])
+
+
 def _solve_prescribed(k: sp.csr_matrix, load: np.ndarray, fixed: np.ndarray, values: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Solve K q = load with q[fixed] = values; returns (q, upward reactions at the fixed DOFs)."""
@@ -157,6 +164,12 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
     load_c0[2 * d_st] -= drop.clamp_mass_contact * g
     load_c0[2 * interior] -= params.supports.steady_arm_mass * g
     held = interior if params.supports.steady_arm_holds_height else interior[:0]
+    # the contact wire's kinks at the supports where its design height changes: held by the steady
+    # arms, or loading the wire there where they hold no static load
+    supports_x = stations.x[stations.support]
+    contact_kink, contact_kink_end = _kink_forces(supports_x, line.support_heights(), params.contact_wire.tension)
+    if not held.size and line.contact_wire_heights:
+        load_c0[2 * interior] -= contact_kink
     fixed_c = np.concatenate([2 * ends, 2 * d_st, 2 * held])
     values_c = np.concatenate([stations.design_offset[ends], stations.design_offset[d_st],
                                stations.design_offset[held]])
@@ -166,7 +179,6 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
 
     # the encumbrance at each dropper: linear between its span's supports (the messenger's straight
     # reference line through its supports)
-    supports_x = stations.x[stations.support]
     enc_support = line.support_encumbrances()
     encumbrance = line.encumbrance if not line.encumbrances else np.interp(stations.x[d_st], supports_x, enc_support)
     length = np.full(d_st.size, 1.0) * encumbrance
@@ -193,13 +205,18 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
                              f"too small: the messenger sags below the contact wire (shortest dropper "
                              f"{length.min():.3f} m)")
     support_force, end_reaction_messenger = r_m[2:], r_m[:2]
-    if line.encumbrances:
-        # where the encumbrance changes, the messenger's reference line kinks at the support: its
-        # tension's vertical component there is carried by the support (and the line's ends)
-        slope = np.diff(enc_support) / np.diff(supports_x)
+    steady_arm_force = r_c[n_end + n_d:] if held.size else np.zeros(interior.size)
+    end_reaction_contact = r_c[:2]
+    if line.encumbrances or line.contact_wire_heights:
+        # where the design height or the encumbrance changes, a wire's reference line kinks at the
+        # support: its tension's vertical component there is carried by the support (the steady
+        # arm for the contact wire, the messenger support) and at the line's ends
         tension = params.messenger_wire.tension
-        support_force = support_force + tension * (slope[:-1] - slope[1:])
-        end_reaction_messenger = end_reaction_messenger + tension * np.array([-slope[0], slope[-1]])
+        kink, end = _kink_forces(supports_x, line.support_heights() + enc_support, tension)
+        support_force, end_reaction_messenger = support_force + kink, end_reaction_messenger + end
+        end_reaction_contact = end_reaction_contact + contact_kink_end
+        if held.size:
+            steady_arm_force = steady_arm_force + contact_kink
 
     weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
     weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g
@@ -217,7 +234,6 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
         contact_offset=q_c[0::2], contact_slope=q_c[1::2],
         messenger_offset=q_m[0:2 * stations.n:2], messenger_slope=q_m[1:2 * stations.n:2],
         dropper_length=length, dropper_force=dropper_force,
-        steady_arm_force=r_c[n_end + n_d:] if held.size else np.zeros(interior.size),
-        support_force=support_force,
-        end_reaction_contact=r_c[:2], end_reaction_messenger=end_reaction_messenger,
+        steady_arm_force=steady_arm_force, support_force=support_force,
+        end_reaction_contact=end_reaction_contact, end_reaction_messenger=end_reaction_messenger,
         carried_weight=float(weight), stitch_offset=stitch_offset, stitch_slope=stitch_slope)

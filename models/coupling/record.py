@@ -58,8 +58,8 @@ class LineLayout:
     dropper_index: np.ndarray
     dropper_static_force: np.ndarray
     support_x: np.ndarray
-    #: the contact wire at every node station: position (m), static height above its support
-    #: height (m) and the irregularity in it (m, the deviation from the design height)
+    #: the contact wire at every node station: position (m), static height above the first
+    #: support's design height (m) and the irregularity in it (m, the deviation from the design height)
     station_x: np.ndarray
     contact_static_height: np.ndarray
     contact_irregularity: np.ndarray
@@ -73,7 +73,7 @@ class LineLayout:
         line = model.params.line
         return cls(st.x[st.dropper], st.dropper_span.copy(), st.dropper_index.copy(),
                    model.shape.dropper_force.copy(), st.x[st.support[1:-1]], st.x.copy(),
-                   model.shape.contact_offset.copy(), line.irregularity.deviation(st.x, line.length),
+                   model.static_heights(), line.irregularity.deviation(st.x, line.length),
                    st.dropper_wire == STITCH)
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -49,10 +49,65 @@ def test_equal_spans_described_span_by_span_are_the_uniform_line():
     line = preset.catenary.line
     by_span = preset.replace(**{f"{LINE}.span_lengths": [line.span_length] * line.n_spans,
                                 f"{LINE}.span_dropper_positions": [list(line.dropper_positions)] * line.n_spans,
-                                f"{LINE}.encumbrances": [line.encumbrance] * (line.n_spans + 1)})
+                                f"{LINE}.encumbrances": [line.encumbrance] * (line.n_spans + 1),
+                                f"{LINE}.contact_wire_heights": [line.contact_wire_height] * (line.n_spans + 1)})
     a, b = MonolithicSolver(preset).run(), MonolithicSolver(by_span).run()
     assert np.abs(a.contact_force - b.contact_force).max() < 1e-9
     assert np.abs(a.dropper_force - b.dropper_force).max() < 1e-9
+
+
+#: the contact wire rising 0.1 m per span over spans 2 and 3 (a gradient of 1/600 between two kinks)
+HEIGHTS = [5.3, 5.3, 5.3, 5.4, 5.5, 5.5, 5.5]
+
+
+@pytest.mark.parametrize("holds", [True, False])
+def test_a_graded_contact_wire_hangs_at_its_design_heights_and_its_kinks_load_the_supports(holds):
+    """Where the design height changes gradient at a support, each wire's tension pulls there with
+    T·(slope change): the steady arm holds it (or, unheld, the wire sags there), the messenger
+    support carries the messenger's share; the line balances its weight."""
+    changes = {"catenary.supports.steady_arm_holds_height": holds}
+    level = CatenaryModel(short_line(spans=6, **changes).catenary)
+    graded = CatenaryModel(short_line(spans=6, **{**changes, f"{LINE}.contact_wire_heights": HEIGHTS}).catenary)
+    st, shape, p = graded.stations, graded.shape, graded.params
+    heights = np.array(HEIGHTS) - HEIGHTS[0]
+    slope = np.diff(HEIGHTS) / 60.0
+    kink = slope[:-1] - slope[1:]                    # at the interior supports: 0, -1/600, 0, +1/600, 0
+    assert np.abs(kink).max() == pytest.approx(1 / 600)
+    static = graded.static_heights()
+    design = np.interp(st.x, st.x[st.support], heights) + st.design_offset
+    held = st.dropper if not holds else np.concatenate([st.dropper, st.support])
+    assert np.abs(static[held] - design[held]).max() < 1e-3
+    if holds:                                        # the kinks' loads on the supports
+        support = shape.support_force - level.shape.support_force
+        assert np.allclose(support, p.messenger_wire.tension * kink, atol=0.5)
+        arm = shape.steady_arm_force - level.shape.steady_arm_force
+        assert np.allclose(arm, p.contact_wire.tension * kink, atol=0.5)
+    else:                                            # the unheld wire rises at the sag, dips at the crest
+        drop = static[st.support[1:-1]] - heights[1:-1] - level.static_heights()[st.support[1:-1]]
+        # the kink force T·Δs on a string held 5 m either side by the first droppers: Δs·a·b/(a + b)
+        # (the droppers and the messenger give a little)
+        expected = (1 / 600) * 5.0 * 5.0 / 10.0
+        assert drop[1] == pytest.approx(expected, rel=0.1) and drop[3] == pytest.approx(-expected, rel=0.1)
+        assert abs(drop[0]) < 1e-4
+        assert np.abs(shape.steady_arm_force).max() == 0.0
+    total = (shape.support_force.sum() + shape.steady_arm_force.sum() + shape.end_reaction_contact.sum()
+             + shape.end_reaction_messenger.sum())
+    assert total == pytest.approx(shape.carried_weight, rel=1e-3)
+    # the droppers' lengths do not change: the whole system is raised
+    assert np.abs(shape.dropper_length - level.shape.dropper_length).max() < (1e-9 if holds else 0.02)
+
+
+def test_a_graded_line_runs_alike_in_the_co_simulation_and_the_monolithic_solver():
+    """The pantograph follows the wire up the gradient: its head, against the level line's, rises
+    with the design height (0.067 m over the run) to within 2 cm of dynamics."""
+    level = short_line(spans=6, **{**CASE, "simulation.duration": 1.2})
+    preset = level.replace(**{f"{LINE}.contact_wire_heights": HEIGHTS})
+    mono = MonolithicSolver(preset).run()
+    assert np.abs(run_direct(preset) - mono.contact_force).max() < 1e-6
+    reference = np.interp(mono.position, np.arange(7) * 60.0, np.array(HEIGHTS) - HEIGHTS[0])
+    assert reference[-1] > 0.06
+    rise = mono.head_height - MonolithicSolver(level).run().head_height
+    assert np.abs(rise - reference).max() < 0.02
 
 
 def test_an_unequal_line_runs_alike_in_the_co_simulation_and_the_monolithic_solver():
@@ -76,6 +131,8 @@ def test_the_analysis_takes_the_supports_where_they_are():
     ({f"{LINE}.span_dropper_positions": [[5.0]] * 5 + [[5.0, 70.0]]}, "span_dropper_positions[5][1]"),
     ({f"{LINE}.span_dropper_positions": [[5.0]] * 5 + [[30.0, 20.0]]}, "span_dropper_positions[5][1]"),
     ({f"{LINE}.encumbrances": [1.2] * 6}, "encumbrances"),
+    ({f"{LINE}.contact_wire_heights": [5.3] * 6}, "contact_wire_heights"),
+    ({f"{LINE}.contact_wire_heights": [5.3] * 6 + [50.0]}, "contact_wire_heights[6]"),
     ({f"{LINE}.encumbrances": [1.2] * 6 + [-1.0]}, "encumbrances[6]"),
 ])
 def test_bad_span_parameters_are_refused_by_name(changes, field):

@@ -425,13 +425,15 @@ def test_the_vehicle_fmu_restores_its_time_with_its_state(fmus):
         assert fmu.get_reals(["position", "position_2"]) == [110.0, 60.0]
 
 
-def test_an_unequal_irregular_line_through_the_fmus_matches_monolithic(fmus, tmp_path):
-    """A line of unequal spans with their own droppers and encumbrances, its contact wire
-    deviated by a sinusoid: the FMUs read it from the preset file and Gauss–Seidel reproduces the
-    monolithic solver to 1e-6 N."""
-    from tests.core.test_spans import SPANS
+def test_an_unequal_irregular_stitched_line_through_the_fmus_matches_monolithic(fmus, tmp_path):
+    """A stitched line of unequal spans with their own droppers, encumbrances and contact-wire
+    heights, its contact wire deviated by a sinusoid: the FMUs read it from the preset file and
+    Gauss–Seidel reproduces the monolithic solver to 1e-6 N."""
+    from tests.core.test_spans import HEIGHTS, SPANS
+    from tests.core.test_stitch import STITCH_WIRE
     preset = short_line(spans=6, **{**SPANS, "simulation.speed_kmh": 300.0, "simulation.start_position": 60.0,
-                                    "simulation.duration": 1.0,
+                                    "simulation.duration": 1.0, "catenary.stitch_wire": STITCH_WIRE,
+                                    "catenary.line.contact_wire_heights": HEIGHTS,
                                     "catenary.line.irregularity": {"sinusoids": [[35.0, 0.003, 0.5]]}})
     path = _preset_file(tmp_path, preset)
     sim = preset.simulation

@@ -170,9 +170,10 @@ class CatenaryModel:
         end_mass = self.droppers.end_mass
         # clamp masses, steady-arm masses and springs
         interior = st.support[1:-1]
+        support_stiffness, arm_stiffness, arm_mass = p.supports.per_support(st.support.size)
         w_arm = dm.index(CONTACT, "w", interior)
         lumped = [(wc, d.clamp_mass_contact + end_mass), (wm, d.clamp_mass_messenger + end_mass),
-                  (w_arm, np.full(w_arm.size, p.supports.steady_arm_mass))]
+                  (w_arm, arm_mass[1:-1])]
         if p.stitch_wire:
             clamps = dm.index(MESSENGER, "w", st.stitch_ends.ravel())
             lumped.append((clamps, np.full(clamps.size, p.stitch_wire.clamp_mass)))
@@ -181,14 +182,14 @@ class CatenaryModel:
         self.M = sum((assemble_matrix(a, b, n) for a, b in ms), sp.csr_matrix((n, n)))
         self.M = self.M + sum((diagonal(i, np.broadcast_to(v, i.shape), n) for i, v in lumped), sp.csr_matrix((n, n)))
         k_lin = sum((assemble_matrix(a, b, n) for a, b in ks), sp.csr_matrix((n, n)))
-        k_lin = k_lin + diagonal(w_arm, np.full(w_arm.size, p.supports.steady_arm_stiffness), n)
+        k_lin = k_lin + diagonal(w_arm, arm_stiffness[1:-1], n)
 
         # piecewise-linear elements: droppers (axial), messenger supports
         k_d = self.dropper_axial_stiffness()
         w_sup = dm.index(MESSENGER, "w", interior)
         beta = p.damping.rayleigh_beta
         nd, ns = k_d.size, interior.size
-        k_s = np.full(ns, p.supports.messenger_stiffness)
+        k_s = support_stiffness[1:-1]
         r_s = (p.supports.messenger_stiffness_uplift / p.supports.messenger_stiffness
                if p.supports.messenger_stiffness_uplift is not None else 1.0)
         self.bilinear = BilinearElements(
@@ -207,9 +208,9 @@ class CatenaryModel:
             # line as semi-infinite strings: a damper of their impedance √(T·ρ)
             ends = st.support[[0, -1]]
             wc_end, wm_end = dm.index(CONTACT, "w", ends), dm.index(MESSENGER, "w", ends)
-            self.M = self.M + diagonal(wc_end, np.full(2, p.supports.steady_arm_mass), n)
-            k_lin = k_lin + diagonal(wc_end, np.full(2, p.supports.steady_arm_stiffness), n)
-            k_lin = k_lin + diagonal(wm_end, np.full(2, p.supports.messenger_stiffness), n)
+            self.M = self.M + diagonal(wc_end, arm_mass[[0, -1]], n)
+            k_lin = k_lin + diagonal(wc_end, arm_stiffness[[0, -1]], n)
+            k_lin = k_lin + diagonal(wm_end, support_stiffness[[0, -1]], n)
             impedance = [np.sqrt(w.tension * w.mass_per_length) for w in (p.contact_wire, p.messenger_wire)]
             self.end_dampers = (np.concatenate([wc_end, wm_end]), np.repeat(impedance, 2))
         b = self.bilinear.matrix(n)
@@ -328,7 +329,8 @@ class CatenaryModel:
         f += assemble_vector(wc, -(half + p.droppers.clamp_mass_contact * g), n)
         f += assemble_vector(wm, -(half + p.droppers.clamp_mass_messenger * g), n)
         arms = st.support[1:-1]
-        f += assemble_vector(dm.index(CONTACT, "w", arms), np.full(arms.size, -p.supports.steady_arm_mass * g), n)
+        arm_mass = p.supports.per_support(st.support.size)[2][1:-1]
+        f += assemble_vector(dm.index(CONTACT, "w", arms), -arm_mass * g, n)
         if p.stitch_wire:
             clamps = dm.index(MESSENGER, "w", st.stitch_ends.ravel())
             f += assemble_vector(clamps, np.full(clamps.size, -p.stitch_wire.clamp_mass * g), n)

@@ -373,6 +373,10 @@ class SupportParams:
     messenger_stiffness_uplift: stiffness once the support is unloaded by uplift (bilinear spring),
     N/m, default the same (linear); steady_arm_stiffness: vertical stiffness of the registration
     (steady) arm on the contact wire, N/m; steady_arm_mass: its mass lumped on the contact wire, kg.
+    messenger_stiffnesses, steady_arm_stiffnesses, steady_arm_masses: the same, one value per
+    support of the line (n_spans + 1, its ends included, which count with absorbing ends), for a
+    line whose supports differ (none: the single value at every support); an unloaded messenger
+    support keeps the ratio messenger_stiffness_uplift / messenger_stiffness.
     """
 
     messenger_stiffness: float = 5.0e4
@@ -380,6 +384,9 @@ class SupportParams:
     steady_arm_stiffness: float = 300.0
     steady_arm_mass: float = 1.0
     steady_arm_holds_height: bool = True
+    messenger_stiffnesses: tuple[float, ...] = ()
+    steady_arm_stiffnesses: tuple[float, ...] = ()
+    steady_arm_masses: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         check_positive("messenger_stiffness", self.messenger_stiffness)
@@ -390,6 +397,26 @@ class SupportParams:
                                      f"must not exceed messenger_stiffness {self.messenger_stiffness}")
         check_non_negative("steady_arm_stiffness", self.steady_arm_stiffness)
         check_non_negative("steady_arm_mass", self.steady_arm_mass)
+        for i, k in enumerate(self.messenger_stiffnesses):
+            check_positive(f"messenger_stiffnesses[{i}]", k)
+        for i, k in enumerate(self.steady_arm_stiffnesses):
+            check_non_negative(f"steady_arm_stiffnesses[{i}]", k)
+        for i, m in enumerate(self.steady_arm_masses):
+            check_non_negative(f"steady_arm_masses[{i}]", m)
+
+    def per_support(self, n_supports: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The messenger-support stiffness (N/m), steady-arm stiffness (N/m) and steady-arm mass
+        (kg) at each of the line's ``n_supports`` supports."""
+        def values(single: float, name: str) -> np.ndarray:
+            listed = getattr(self, name)
+            if not listed:
+                return np.full(n_supports, single)
+            if len(listed) != n_supports:
+                raise ParameterError(name, list(listed), f"needs {n_supports} values, one per support (n_spans + 1)")
+            return np.array(listed, dtype=float)
+        return (values(self.messenger_stiffness, "messenger_stiffnesses"),
+                values(self.steady_arm_stiffness, "steady_arm_stiffnesses"),
+                values(self.steady_arm_mass, "steady_arm_masses"))
 
 
 @dataclass(frozen=True)
@@ -420,6 +447,10 @@ class CatenaryParams:
 
     def __post_init__(self) -> None:
         check_range("gravity", self.gravity, 0.0, 100.0)
+        try:                                    # one value per support
+            self.supports.per_support(self.line.n_spans + 1)
+        except ParameterError as err:
+            raise err.within("supports") from None
         if self.stitch_wire is not None:
             shortest = min(self.line.lengths())
             if self.stitch_wire.length >= shortest:

@@ -162,7 +162,8 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
 
     load_c0 = load_c0.copy()
     load_c0[2 * d_st] -= drop.clamp_mass_contact * g
-    load_c0[2 * interior] -= params.supports.steady_arm_mass * g
+    arm_mass = params.supports.per_support(stations.support.size)[2][1:-1]
+    load_c0[2 * interior] -= arm_mass * g
     held = interior if params.supports.steady_arm_holds_height else interior[:0]
     # the contact wire's kinks at the supports where its design height changes: held by the steady
     # arms, or loading the wire there where they hold no static load
@@ -220,7 +221,7 @@ def find_shape(params: CatenaryParams, stations: Stations, max_passes: int = 20,
 
     weight = (params.contact_wire.mass_per_length + params.messenger_wire.mass_per_length) * line.length * g
     weight += d_st.size * (drop.clamp_mass_contact + drop.clamp_mass_messenger) * g
-    weight += drop.mass_per_length * length.sum() * g + interior.size * params.supports.steady_arm_mass * g
+    weight += drop.mass_per_length * length.sum() * g + arm_mass.sum() * g
     stitch = params.stitch_wire
     if stitch is not None:
         x = stations.x

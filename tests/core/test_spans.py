@@ -46,14 +46,44 @@ def test_an_unequal_line_hangs_at_its_design_heights_and_balances_its_weight(hol
 
 def test_equal_spans_described_span_by_span_are_the_uniform_line():
     preset = short_line(**CASE)
-    line = preset.catenary.line
+    line, supports = preset.catenary.line, preset.catenary.supports
+    n = line.n_spans + 1
     by_span = preset.replace(**{f"{LINE}.span_lengths": [line.span_length] * line.n_spans,
                                 f"{LINE}.span_dropper_positions": [list(line.dropper_positions)] * line.n_spans,
-                                f"{LINE}.encumbrances": [line.encumbrance] * (line.n_spans + 1),
-                                f"{LINE}.contact_wire_heights": [line.contact_wire_height] * (line.n_spans + 1)})
+                                f"{LINE}.encumbrances": [line.encumbrance] * n,
+                                f"{LINE}.contact_wire_heights": [line.contact_wire_height] * n,
+                                "catenary.supports.messenger_stiffnesses": [supports.messenger_stiffness] * n,
+                                "catenary.supports.steady_arm_stiffnesses": [supports.steady_arm_stiffness] * n,
+                                "catenary.supports.steady_arm_masses": [supports.steady_arm_mass] * n})
     a, b = MonolithicSolver(preset).run(), MonolithicSolver(by_span).run()
     assert np.abs(a.contact_force - b.contact_force).max() < 1e-9
     assert np.abs(a.dropper_force - b.dropper_force).max() < 1e-9
+
+
+def test_each_support_takes_its_own_stiffness_and_mass():
+    """A soft messenger support and a soft, heavy steady arm at the third support only: the static
+    line is unchanged (the arm holds the design height), the wire under a point force there gives
+    way more than at the other supports, and the static weight balance carries the heavier arm."""
+    n = 7
+    soft = {"catenary.supports.messenger_stiffnesses": [5e4, 5e4, 5e4, 5e3, 5e4, 5e4, 5e4],
+            "catenary.supports.steady_arm_stiffnesses": [300.0] * 3 + [30.0] + [300.0] * 3,
+            "catenary.supports.steady_arm_masses": [1.0] * 3 + [5.0] + [1.0] * 3}
+    plain = CatenaryModel(short_line(spans=n - 1).catenary)
+    varied = CatenaryModel(short_line(spans=n - 1, **soft).catenary)
+    assert np.abs(varied.shape.dropper_length - plain.shape.dropper_length).max() < 1e-12
+    assert varied.shape.steady_arm_force[2] == pytest.approx(plain.shape.steady_arm_force[2] + 4.0 * 9.81, abs=1e-6)
+    total = (varied.shape.support_force.sum() + varied.shape.steady_arm_force.sum()
+             + varied.shape.end_reaction_contact.sum() + varied.shape.end_reaction_messenger.sum())
+    assert total == pytest.approx(varied.shape.carried_weight, rel=1e-3)
+
+    def give(model, x):
+        dofs, values = model.load_vector(x, 100.0)
+        f = np.zeros(model.n_dof)
+        f[dofs] = values
+        return model.wire_displacement(np.linalg.solve(model.K.toarray(), f), x)[0]
+
+    assert give(varied, 180.0) > 1.2 * give(plain, 180.0)
+    assert give(varied, 60.0) == pytest.approx(give(plain, 60.0), rel=0.02)
 
 
 #: the contact wire rising 0.1 m per span over spans 2 and 3 (a gradient of 1/600 between two kinks)
@@ -132,13 +162,15 @@ def test_the_analysis_takes_the_supports_where_they_are():
     ({f"{LINE}.span_dropper_positions": [[5.0]] * 5 + [[30.0, 20.0]]}, "span_dropper_positions[5][1]"),
     ({f"{LINE}.encumbrances": [1.2] * 6}, "encumbrances"),
     ({f"{LINE}.contact_wire_heights": [5.3] * 6}, "contact_wire_heights"),
+    ({"catenary.supports.messenger_stiffnesses": [5e4] * 6}, "catenary.supports.messenger_stiffnesses"),
+    ({"catenary.supports.steady_arm_masses": [1.0] * 6 + [-1.0]}, "catenary.supports.steady_arm_masses[6]"),
     ({f"{LINE}.contact_wire_heights": [5.3] * 6 + [50.0]}, "contact_wire_heights[6]"),
     ({f"{LINE}.encumbrances": [1.2] * 6 + [-1.0]}, "encumbrances[6]"),
 ])
 def test_bad_span_parameters_are_refused_by_name(changes, field):
     with pytest.raises(ParameterError) as err:
         short_line(spans=6, **changes)
-    assert err.value.field == f"catenary.line.{field}"
+    assert err.value.field == (field if field.startswith("catenary.") else f"catenary.line.{field}")
 
 
 def test_a_span_list_of_k_id_needs_equal_dropper_counts():

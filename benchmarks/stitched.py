@@ -66,8 +66,9 @@ def run_case(variant: str, speed: float) -> dict[str, Any]:
     for group in ("support", "span"):
         mine = []
         for d in summary["droppers"]:
-            x = (d["span"] - 1) * line.span_length + d["x"]
-            near = min(d["x"], line.span_length - d["x"]) < half
+            x = d["x"]
+            in_span = x - (d["span"] - 1) * line.span_length
+            near = min(in_span, line.span_length - in_span) < half
             if start <= x <= end and near == (group == "support"):
                 mine.append(d)
         rows[f"{group}_droppers"] = len(mine)
@@ -89,8 +90,8 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 
 def dropper_table(rows: list[dict[str, Any]]) -> str:
-    out = ["| km/h | line | droppers by the supports: static, max, largest range (N), longest slack (s) | "
-           "the other droppers: static, max, largest range (N), longest slack (s) |", "|---|---|---|---|"]
+    out = ["| km/h | line | droppers by the supports: static, max, largest range (N), most time slack (s) | "
+           "the other droppers: static, max, largest range (N), most time slack (s) |", "|---|---|---|---|"]
     for r in rows:
         cells = [f"{r[f'{g}_static']:.0f}, {r[f'{g}_max']:.0f}, {r[f'{g}_range']:.0f}, {r[f'{g}_slack_s']:.3f}"
                  for g in ("support", "span")]

@@ -11,6 +11,8 @@ import numpy as np
 from scipy.linalg import lapack
 
 _gesv = lapack.get_lapack_funcs("gesv", dtype=np.float64)
+#: the residual tolerance (relative to the scale of q), and the block-pivoting and Murty passes
+LCP_TOLERANCE, LCP_BLOCK_PIVOTS, LCP_MURTY_PIVOTS = 1e-12, 20, 10_000
 
 
 class LCPError(RuntimeError):
@@ -18,7 +20,7 @@ class LCPError(RuntimeError):
 
 
 def solve_lcp(A: np.ndarray, q: np.ndarray, active: np.ndarray | None = None,
-              tol: float = 1e-12, max_block: int = 20, max_murty: int = 10_000
+              tol: float = LCP_TOLERANCE, max_block: int = LCP_BLOCK_PIVOTS, max_murty: int = LCP_MURTY_PIVOTS
               ) -> tuple[np.ndarray, np.ndarray]:
     """Solve the LCP (A, q); ``active`` is a boolean guess of where z > 0.
 

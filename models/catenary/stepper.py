@@ -37,11 +37,12 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import blas, lapack
 
+from models.catenary import compiled as compiled_step
 from models.catenary.assembly import to_banded_upper
 from models.catenary.model import CatenaryModel, Floats
 from models.contact import contact_flexibility
 from models.integrators import GeneralizedAlpha
-from models.lcp import solve_lcp, solve_linear
+from models.lcp import LCP_BLOCK_PIVOTS, LCP_MURTY_PIVOTS, LCP_TOLERANCE, LCPError, solve_lcp, solve_linear
 
 
 def _extension(vec: np.ndarray, dofs: np.ndarray, signs: np.ndarray) -> np.ndarray:
@@ -282,10 +283,12 @@ class CatenaryStepper(StepperBase):
 
     Hot-path layout: the state is one (3, n) array S = [x, v, a], so that the known right-hand side
     is a (2 × 3)·S product followed by one sparse product with [M K], and the velocity/acceleration
-    update a single (2 × 3)·S product.
+    update a single (2 × 3)·S product. ``compiled`` (default: when numba provides them) runs the
+    passes over the DOF vector as compiled kernels (:mod:`models.catenary.kernels`) instead.
     """
 
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1):
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1,
+                 compiled: bool | None = None):
         super().__init__(model, dt, scheme, contacts)
         c = self.coef
         n = model.n_dof
@@ -315,6 +318,15 @@ class CatenaryStepper(StepperBase):
         self._update = np.array([[c.d0, c.d1, c.d2], [c.c0, -c.c1, -c.c2]])
         self._state = np.zeros((3, n))
         self._bind()
+        #: the compiled kernels, or None for the numpy step
+        self.kernels = compiled_step.load() if compiled is not False else None
+        if compiled and self.kernels is None:
+            raise RuntimeError("compiled catenary kernels requested, but numba cannot provide them")
+        if self.kernels is not None:
+            kd = self.half_bandwidth
+            self._m_diag = self.kernels.diagonals(model.M, kd)
+            self._k_diag = self.kernels.diagonals(model.K, kd)
+            self._spare = np.zeros((3, n))                 # the state arrays swap: no allocation a step
         # piecewise-linear elements: influence vectors Z = K_eff⁻¹B and capacitance matrix BᵀZ
         nl = self.nonlinear
         b_nl = self._b_matrix[:, nl]
@@ -351,10 +363,17 @@ class CatenaryStepper(StepperBase):
         self.x, self.v, self.a = self._state[0], self._state[1], self._state[2]
 
     def _finish(self, x_new, lam, forces, load_dofs, load_values) -> None:
-        state = np.empty_like(self._state)
-        self._state[0] = x_new - self._state[0]            # dx, in place: the old x is not needed
-        np.dot(self._update, self._state, out=state[1:])
-        state[0] = x_new
+        if self.kernels is not None:
+            # the spare arrays take the new state; the old become the spare (x, v and a of a
+            # step are read only until the next step, get_state copies them)
+            state = self._spare
+            self.kernels.advance(self._state, x_new, self._update, state)
+            self._spare = self._state
+        else:
+            state = np.empty_like(self._state)
+            self._state[0] = x_new - self._state[0]            # dx, in place: the old x is not needed
+            np.dot(self._update, self._state, out=state[1:])
+            state[0] = x_new
         self._state = state
         self._bind()
         self.lam, self.contact_forces = lam, forces
@@ -377,6 +396,10 @@ class CatenaryStepper(StepperBase):
         self._bind()
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
+        if rhs.ndim == 1 and self.kernels is not None:
+            x = np.array(rhs, dtype=float)
+            self.kernels.solve_unit(self._unit_chol, self._inv_diag2, self.half_bandwidth, x)
+            return x
         if rhs.ndim == 1:
             z = blas.dtbsv(self.half_bandwidth, self._unit_chol, rhs, trans=1, diag=1)
             z *= self._inv_diag2
@@ -397,12 +420,16 @@ class CatenaryStepper(StepperBase):
         lo, hi = element, min(element + self.CHUNK, elem_dofs.shape[0])
         cols = np.unique(elem_dofs[lo:hi])
         cols = cols[cols >= 0]
-        unit = np.zeros((n, cols.size), order="F")
-        unit[cols, np.arange(cols.size)] = 1.0
-        g = self._solve(unit)
         cache.chunk = (lo, hi)
-        cache.chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
-        cache.chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
+        if self.kernels is not None:
+            cache.chunk_gt, cache.chunk_btg = self.kernels.influence_rows(
+                self._unit_chol, self._inv_diag2, self.half_bandwidth, cols, self._nl_dofs, self._nl_signs)
+        else:
+            unit = np.zeros((n, cols.size), order="F")
+            unit[cols, np.arange(cols.size)] = 1.0
+            g = self._solve(unit)
+            cache.chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
+            cache.chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
         cache.col_of = np.full(n + 1, cols.size, dtype=np.int64)                    # -1 maps to the zero row
         cache.col_of[cols] = np.arange(cols.size)
 
@@ -415,8 +442,19 @@ class CatenaryStepper(StepperBase):
         cache.elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
         cache.element = element
 
+    def element_forces(self) -> np.ndarray:
+        if self.kernels is None:
+            return super().element_forces()
+        bl = self.bl
+        return self.kernels.element_forces(self.x, self.v, self._bl_dofs, self._bl_signs, bl.static_force,
+                                           bl.stiffness, bl.damping, self.lam)
+
     def _known_rhs(self) -> np.ndarray:
-        rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
+        if self.kernels is not None:
+            rhs = np.empty(self.model.n_dof)
+            self.kernels.known_rhs(self._state, self._rhs_coef, self._m_diag, self._k_diag, self.half_bandwidth, rhs)
+        else:
+            rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
         if self._end_dofs.size:
             rhs[self._end_dofs] += self._end_c * (self._pc @ self._state[:, self._end_dofs])
         return self._add_previous_loads(rhs)
@@ -449,10 +487,17 @@ class CatenaryStepper(StepperBase):
         k = self.contacts
         if len(positions) != k:
             self._check_count(positions, "positions")
-        x_free = self._solve(self._known_rhs())
-        ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
-        q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
-             + self._kappa_nl * self._ext_nl(x_free)) / self._kt
+        if self.kernels is not None:
+            x_free, q = self.kernels.predict(
+                self._state, self._rhs_coef, self._m_diag, self._k_diag, self.half_bandwidth, self._end_dofs,
+                self._end_c, self._pc, self.lam, self._bl_dofs, self._bl_signs,
+                self.coef.alpha_f, self.load_dofs, self.load_values, self._unit_chol, self._inv_diag2,
+                self._nl_dofs, self._nl_signs, self._f0_nl, self._damping_nl, self._h_coef, self._kappa_nl, self._kt)
+        else:
+            x_free = self._solve(self._known_rhs())
+            ext = self._ext_nl(self._state)                      # δ, δ̇, δ̈ at t_n, shape (3, m)
+            q = (self._f0_nl + self._damping_nl * (self._h_coef @ ext)
+                 + self._kappa_nl * self._ext_nl(x_free)) / self._kt
         if k == 1:
             point, block = self._contact(0, positions[0], x_free)
             ng = np.array([[float(point.shape @ block @ point.shape)]])
@@ -472,6 +517,17 @@ class CatenaryStepper(StepperBase):
                 ng[i, j] = ng[j, i] = cross
         return StepPrediction(x_free, tuple(points), ng, q, tuple(c.position for c in points),
                               np.array([c.wire_free for c in points]))
+
+    def _solve_lcp(self, a: np.ndarray, q: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`models.lcp.solve_lcp`, compiled where the kernels are."""
+        if self.kernels is None:
+            return solve_lcp(a, q, active)
+        z, act, status = self.kernels.solve_lcp(a, q, active, LCP_TOLERANCE, LCP_BLOCK_PIVOTS, LCP_MURTY_PIVOTS)
+        if status == 1:
+            raise LCPError("singular complementarity block")
+        if status == 2:
+            raise LCPError(f"complementarity problem of size {q.size} did not converge")
+        return z, act
 
     def _feasible(self, q: np.ndarray) -> bool:
         """Whether every switching element stays in its loaded state at offsets ``q``."""
@@ -500,14 +556,14 @@ class CatenaryStepper(StepperBase):
                 forces = np.array([max(0.0, -q_c[0] / a_cc[0, 0])])
                 act = forces > 0.0
             else:
-                forces, act = solve_lcp(a_cc, q_c, self._active[m:])
+                forces, act = self._solve_lcp(a_cc, q_c, self._active[m:])
             if self._feasible(self._element_offsets(p, forces)):
                 self._active[m:] = act
                 return self._complete(p, self._zero_m, forces)
         q = np.empty(m + k)
         q[:m] = p.q
         q[m:] = q_c
-        z, self._active = solve_lcp(a_mat, q, self._active)
+        z, self._active = self._solve_lcp(a_mat, q, self._active)
         return self._complete(p, z[:m], z[m:].copy())
 
     def _element_offsets(self, p: StepPrediction, forces: Floats) -> np.ndarray:
@@ -533,7 +589,7 @@ class CatenaryStepper(StepperBase):
         q = self._element_offsets(p, guess)
         if not self._active[:m].any() and self._feasible(q):
             return p.wire_free, self.w * p.ng            # every element stays in its loaded state
-        z, act = solve_lcp(self._lcp[:m, :m], q, self._active[:m])
+        z, act = self._solve_lcp(self._lcp[:m, :m], q, self._active[:m])
         idx = np.flatnonzero(act)
         slope = p.ng.copy()
         height = p.wire_free + self.w * (p.ng @ guess)
@@ -553,7 +609,7 @@ class CatenaryStepper(StepperBase):
             self._check_count(forces, "forces")
         m = self.nonlinear.size
         f = np.array(forces, float)
-        z, act = solve_lcp(self._lcp[:m, :m], self._element_offsets(p, f), self._active[:m])
+        z, act = self._solve_lcp(self._lcp[:m, :m], self._element_offsets(p, f), self._active[:m])
         self._active[:m] = act
         return self._complete(p, z, f)
 
@@ -561,11 +617,18 @@ class CatenaryStepper(StepperBase):
         w = self.w
         x_new = p.x_free
         active = np.flatnonzero(lam_nl)
+        kern = self.kernels
         if active.size:
-            x_new -= w * (self._z[:, active] @ lam_nl[active])
+            if kern is not None:
+                kern.add_columns(x_new, -w, self._z, active, lam_nl[active])
+            else:
+                x_new -= w * (self._z[:, active] @ lam_nl[active])
         for point, force in zip(p.contacts, forces, strict=True):
             if force and point.load_dofs.size:
-                x_new += (w * force) * (point.shape @ point.g4t)
+                if kern is not None:
+                    kern.add_rows(x_new, w * float(force), point.shape, point.g4t)
+                else:
+                    x_new += (w * force) * (point.shape @ point.g4t)
         if active.size or self.lam.any():
             lam = np.zeros(self.bl.n)
             lam[self.nonlinear] = lam_nl

@@ -1,0 +1,95 @@
+"""The compiled catenary step: whether to use it, and where it is cached.
+
+:class:`models.catenary.stepper.CatenaryStepper` spends most of a step in a few passes over the
+DOF vector: the known right-hand side (two banded symmetric products, with M and K), the solve
+with the factorized effective matrix (two unit-triangular banded solves and a scaling), the
+switching elements' offsets, the contact forces' response, the state update and the recording
+of every element force. :mod:`models.catenary.kernels` has each as one loop, compiled once per
+machine by numba. :func:`load` returns that module, or None (with a warning) when numba is
+missing or fails: the stepper then keeps its numpy path, which is the reference the kernels are
+tested against (``tests/core/test_kernels.py``).
+
+**Compiled once per machine.** numba caches a compiled function beside its source, keyed on the
+source file's content but filed under a folder named after the file's directory. An FMU host
+extracts an FMU to a new temporary folder each time, so that cache would miss at every
+instantiation. The kernels are filed under one folder per user instead (:func:`cache_dir`:
+``PANTOCAT_CACHE_DIR``, else ``$XDG_CACHE_HOME/pantocat/numba``, else ``~/.cache/pantocat/numba``),
+so an extraction with the same source finds them. ``PANTOCAT_NUMBA=0`` turns the kernels off.
+"""
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+#: the environment variable that turns the compiled kernels off (``0``) or on (default)
+SWITCH = "PANTOCAT_NUMBA"
+#: the environment variable naming the kernels' cache folder
+CACHE_DIR = "PANTOCAT_CACHE_DIR"
+
+_loaded: ModuleType | None = None
+_tried = False
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels are cached (see the module docstring)."""
+    if os.environ.get(CACHE_DIR):
+        return Path(os.environ[CACHE_DIR])
+    base = Path(os.environ["XDG_CACHE_HOME"]) if os.environ.get("XDG_CACHE_HOME") else Path.home() / ".cache"
+    return base / "pantocat" / "numba"
+
+
+def enabled() -> bool:
+    """Whether the compiled kernels are wanted (``PANTOCAT_NUMBA`` is not ``0``)."""
+    return os.environ.get(SWITCH, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def load() -> ModuleType | None:
+    """The compiled kernels (:mod:`models.catenary.kernels`, compiled or loaded from the cache),
+    or None when they are switched off or numba cannot provide them (a warning says why, once per
+    process)."""
+    global _loaded, _tried
+    if not enabled():
+        return None
+    if _tried:
+        return _loaded
+    _tried = True
+    try:
+        _install_locator()
+        from models.catenary import kernels
+        kernels.warm_up()
+        _loaded = kernels
+    except Exception as err:  # noqa: BLE001 - any failure of numba means the numpy path
+        warnings.warn(f"compiled catenary kernels unavailable ({type(err).__name__}: {err}); using the numpy "
+                      f"step (set {SWITCH}=0 to silence this)", RuntimeWarning, stacklevel=2)
+        _loaded = None
+    return _loaded
+
+
+def _install_locator() -> None:
+    """File the kernels' compiled code by content under :func:`cache_dir`, whatever folder their
+    source is in (numba's source stamp is the content's hash already); numba's own locators stay
+    for every other function. Must run before :mod:`models.catenary.kernels` is imported: numba
+    picks a function's locator when it is decorated."""
+    from numba.core import caching
+
+    class ContentCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+        def __init__(self, py_func: Any, py_file: str):
+            self._py_file = py_file
+            self._lineno = py_func.__code__.co_firstlineno
+            self._cache_path = str(cache_dir())
+
+        def get_cache_path(self) -> str:
+            return self._cache_path
+
+        @classmethod
+        def from_function(cls, py_func: Any, py_file: str) -> Any:
+            if not str(getattr(py_func, "__module__", "")).endswith("catenary.kernels"):
+                return None
+            return super().from_function(py_func, py_file)
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # type: ignore[attr-defined]  # numba < 0.59
+    if not any(getattr(c, "__name__", "") == "ContentCacheLocator" for c in impl._locator_classes):
+        impl._locator_classes = [ContentCacheLocator, *impl._locator_classes]

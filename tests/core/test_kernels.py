@@ -1,0 +1,145 @@
+"""The compiled catenary step (numba kernels) against the numpy step it replaces, its fallback, and
+its cache, which an FMU's fresh extraction must find."""
+import os
+import shutil
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+from models.catenary import compiled
+from models.coupling.monolithic import MonolithicSolver
+from tests.core.test_stitch import STITCH_WIRE
+from tests.helpers import CASE, ROOT, run_direct_all, short_line
+
+pytestmark = pytest.mark.skipif(compiled.load() is None, reason="numba cannot provide the compiled kernels here")
+
+#: how far the two steps may drift apart, relative to the largest force of the run: each step
+#: differs at round-off (the kernels sum in another order than BLAS and scipy), and a dropper's
+#: re-tensioning impact amplifies such differences; the same drift shows between two orderings of
+#: the numpy step itself (test_the_numpy_step_drifts_as_much_under_a_reordering)
+DRIFT = 1e-9
+
+
+def _both(preset):
+    runs = []
+    for use in (True, False):
+        solver = MonolithicSolver(preset)
+        assert (solver.cat_step.kernels is not None) is True
+        if not use:
+            solver.cat_step.kernels = None
+        runs.append(solver.run())
+    return runs
+
+
+def _relative(a, b):
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+@pytest.mark.parametrize("changes", [
+    {"simulation.dropper_model": "rod"},
+    {"simulation.dropper_model": "beam"},
+    {"simulation.dropper_model": "spring"},
+    {"train.pantographs": 2, "train.spacing": 25.0},
+    {"catenary.stitch_wire": STITCH_WIRE, "simulation.dropper_model": "beam"},
+    {"catenary.line.ends": "absorbing", "simulation.start_position": 0.0},
+], ids=["rod", "beam", "spring", "two-pantographs", "stitched-beam", "absorbing-ends"])
+def test_the_compiled_step_equals_the_numpy_step(changes):
+    preset = short_line(spans=5, **{**CASE, "simulation.duration": 1.0, **changes})
+    fast, numpy_step = _both(preset)
+    assert (numpy_step.slack_droppers > 0).any()                 # the switching elements took part
+    assert _relative(fast.contact_forces, numpy_step.contact_forces) < DRIFT
+    assert _relative(fast.dropper_force, numpy_step.dropper_force) < DRIFT
+    assert _relative(fast.support_uplift, numpy_step.support_uplift) < DRIFT
+
+
+def test_the_numpy_step_drifts_as_much_under_a_reordering(monkeypatch):
+    """The tolerance above is the round-off drift of the problem, not of the kernels: the numpy step
+    with its right-hand side summed as M·ym + K·yk instead of [M K]·[ym; yk] drifts as far."""
+    from models.catenary.stepper import CatenaryStepper
+    preset = short_line(spans=5, **{**CASE, "simulation.duration": 1.0})
+    plain = MonolithicSolver(preset)
+    plain.cat_step.kernels = None
+    reference = plain.run()
+
+    def reordered(self):
+        y = self._rhs_coef @ self._state
+        rhs = self.model.M @ y[0] + self.model.K @ y[1]
+        return self._add_previous_loads(rhs)
+
+    monkeypatch.setattr(CatenaryStepper, "_known_rhs", reordered)
+    other = MonolithicSolver(preset)
+    other.cat_step.kernels = None
+    drift = _relative(other.run().dropper_force, reference.dropper_force)
+    fast = MonolithicSolver(preset).run()
+    assert drift > 0.0
+    assert _relative(fast.dropper_force, reference.dropper_force) < max(100 * drift, 1e-12)
+
+
+def test_the_co_simulation_slaves_use_the_compiled_step_alike(monkeypatch):
+    """Through the slaves (solve_force, affine_response): compiled and numpy agree, and with the
+    monolithic solver."""
+    preset = short_line(spans=5, **{**CASE, "simulation.duration": 0.8})
+    fast = run_direct_all(preset)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    numpy_step = run_direct_all(preset)
+    assert _relative(fast, numpy_step) < DRIFT
+    assert np.abs(fast - MonolithicSolver(preset).run().contact_forces).max() < 1e-6
+
+
+def _no_numba() -> None:
+    raise ImportError("No module named 'numba'")
+
+
+def _broken() -> None:
+    raise RuntimeError("LLVM failed")
+
+
+@pytest.mark.parametrize("failure", [_no_numba, _broken], ids=["missing", "broken"])
+def test_without_numba_the_numpy_step_runs_with_a_warning(monkeypatch, failure):
+    monkeypatch.setattr(compiled, "_tried", False)
+    monkeypatch.setattr(compiled, "_loaded", None)
+    monkeypatch.setattr(compiled, "_install_locator", failure)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        solver = MonolithicSolver(short_line(spans=4, **{**CASE, "simulation.duration": 0.1}))
+    assert solver.cat_step.kernels is None
+    assert any("numpy step" in str(w.message) for w in caught)
+    assert np.isfinite(solver.run().contact_force).all()
+
+
+def test_the_switch_turns_the_kernels_off(monkeypatch):
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    assert compiled.load() is None
+    assert MonolithicSolver(short_line(spans=4, **CASE)).cat_step.kernels is None
+
+
+_PROBE = """
+from models.catenary import compiled
+kernels = compiled.load()
+names = ("known_rhs", "solve_unit", "advance", "offsets", "element_forces", "predict", "influence_rows",
+         "add_columns", "add_rows", "solve_lcp")
+stats = [getattr(kernels, name).stats for name in names]
+print(sum(sum(s.cache_misses.values()) for s in stats), sum(sum(s.cache_hits.values()) for s in stats))
+"""
+
+
+def _probe(source, cache):
+    env = {**os.environ, compiled.CACHE_DIR: str(cache), "PYTHONPATH": str(source)}
+    out = subprocess.run([sys.executable, "-c", _PROBE], cwd=source, env=env, check=True, capture_output=True,
+                         text=True).stdout.split()
+    return int(out[0]), int(out[1])
+
+
+def test_the_kernels_compile_once_and_a_copy_elsewhere_finds_them(tmp_path):
+    """A fresh cache compiles every kernel; a later process, and one running a copy of the source
+    from another folder (as an FMU host runs a fresh extraction), load every kernel from it."""
+    cache = tmp_path / "cache"
+    elsewhere = tmp_path / "extracted"
+    shutil.copytree(ROOT / "models", elsewhere / "models", ignore=shutil.ignore_patterns("__pycache__"))
+    misses, _ = _probe(ROOT, cache)
+    assert misses > 0
+    assert _probe(ROOT, cache) == (0, misses)
+    assert _probe(elsewhere, cache) == (0, misses)

@@ -143,34 +143,64 @@ def predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, k_diag: np.
 
 @jit
 def influence_rows(unit: np.ndarray, inv_diag2: np.ndarray, kd: int, cols: np.ndarray, nl_dofs: np.ndarray,
-                   nl_signs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   nl_signs: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """K_eff⁻¹e_j for every DOF j of ``cols``, as the rows of gt (one more row, of zeros, at the
-    end), and the switching elements' extensions Bᵀ·K_eff⁻¹e_j as the columns of btg (one more
-    column of zeros): what :meth:`CatenaryStepper._load_chunk` keeps. The forward substitution of
-    a unit vector starts at its DOF (everything before is zero)."""
+    end), the switching elements' extensions Bᵀ·K_eff⁻¹e_j as the columns of btg (one more column
+    of zeros), and the window [lo, hi) of each row outside which it is zero: what
+    :meth:`CatenaryStepper._load_chunk` keeps.
+
+    K_eff⁻¹ of an implicit step decays within metres, so each substitution stops where the row
+    has fallen below ``tol`` of its largest value for more than kd entries in a row (``tol`` =
+    1e-40: what is left out lies 24 orders of magnitude below the round-off of what is kept). The
+    forward substitution of a unit vector starts at its DOF (everything before is zero)."""
     n = inv_diag2.size
     c = cols.size
     m = nl_dofs.shape[0]
     gt = np.zeros((c + 1, n))
     btg = np.zeros((m, c + 1))
+    window = np.zeros((c + 1, 2), dtype=np.int64)
     for r in range(c):
         x = gt[r]
         j0 = cols[r]
         x[j0] = 1.0
-        for j in range(j0 + 1, n):                     # Wᵀ z = e_j0
+        end = n
+        small = 0
+        for j in range(j0 + 1, n):                     # Wᵀ z = e_j0, |z| falling from 1
             acc = 0.0
             for i in range(max(j0, j - kd), j):
                 acc -= unit[kd + i - j, j] * x[i]
             x[j] = acc
-        for j in range(j0, n):
+            if abs(acc) < tol:
+                small += 1
+                if small > kd:
+                    end = j + 1
+                    break
+            else:
+                small = 0
+        peak = 0.0
+        for j in range(j0, end):
             x[j] *= inv_diag2[j]
-        for j in range(n - 1, -1, -1):                 # W x = D⁻² z
+            peak = max(peak, abs(x[j]))
+        lo = 0
+        small = 0
+        for j in range(end - 1, -1, -1):               # W x = D⁻² z
             xj = x[j]
+            if j < j0:
+                if abs(xj) < tol * peak:
+                    small += 1
+                    if small > kd:
+                        lo = j
+                        break
+                else:
+                    small = 0
             for i in range(max(0, j - kd), j):
                 x[i] -= unit[kd + i - j, j] * xj
+        for i in range(lo):                            # partial sums of the entries left out
+            x[i] = 0.0
+        window[r, 0], window[r, 1] = lo, end
         for e in range(m):
             btg[e, r] = x[nl_dofs[e, 0]] * nl_signs[e, 0] + x[nl_dofs[e, 1]] * nl_signs[e, 1]
-    return gt, btg
+    return gt, btg, window
 
 
 @jit
@@ -185,11 +215,11 @@ def add_columns(x: np.ndarray, weight: float, z: np.ndarray, columns: np.ndarray
 
 
 @jit
-def add_rows(x: np.ndarray, weight: float, shape: np.ndarray, rows: np.ndarray) -> None:
-    """x += weight·(shape·rows), ``rows`` (4, n): a contact force's response."""
-    n = x.size
+def add_rows(x: np.ndarray, weight: float, shape: np.ndarray, rows: np.ndarray, lo: int, hi: int) -> None:
+    """x += weight·(shape·rows) over [lo, hi), where the rows (4, n) are not zero: a contact
+    force's response."""
     s0, s1, s2, s3 = weight * shape[0], weight * shape[1], weight * shape[2], weight * shape[3]
-    for i in range(n):
+    for i in range(lo, hi):
         x[i] += s0 * rows[0, i] + s1 * rows[1, i] + s2 * rows[2, i] + s3 * rows[3, i]
 
 
@@ -300,7 +330,7 @@ def warm_up() -> None:
     predict(state, coef, diag, diag, kd, none, np.zeros(0), np.zeros(3), vals, dofs, signs, 0.5, none,
             np.zeros(0), unit, np.ones(n), dofs, signs, vals, vals, np.zeros(3), vals, vals)
     add_columns(out, 1.0, np.zeros((n, 2), order="F"), none, np.zeros(0))
-    add_rows(out, 1.0, np.zeros(4), np.zeros((4, n)))
-    influence_rows(unit, np.ones(n), kd, np.array([0, 2]), dofs, signs)
+    add_rows(out, 1.0, np.zeros(4), np.zeros((4, n)), 0, n)
+    influence_rows(unit, np.ones(n), kd, np.array([0, 2]), dofs, signs, 1e-40)
     for matrix in (np.eye(2, order="F"), np.eye(3, order="F")[:2, :2]):   # whole, and a block of one
         solve_lcp(matrix, -np.ones(2), np.zeros(2, dtype=np.bool_), 1e-12, 20, 10_000)

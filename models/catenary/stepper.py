@@ -69,6 +69,8 @@ class ContactPoint(NamedTuple):
     g4t: np.ndarray
     btg: np.ndarray
     dofs: np.ndarray
+    #: the DOFs [lo, hi) outside which g4t is zero
+    window: tuple[int, int] = (0, 0)
 
 
 class StepPrediction(NamedTuple):
@@ -270,6 +272,8 @@ class _ContactCache:
         self.col_of = np.zeros(0, dtype=np.int64)
         self.element = -1
         self.elem_g = np.zeros((4, n))
+        self.chunk_window = np.zeros((0, 2), dtype=np.int64)
+        self.elem_window = (0, n)
         self.elem_btg = np.zeros((m, 4))
         self.elem_etg = np.zeros((4, 4))
 
@@ -411,6 +415,9 @@ class CatenaryStepper(StepperBase):
 
     #: contact-wire elements whose influence columns are computed together
     CHUNK = 64
+    #: the compiled influence rows stop where they fall below this share of their largest value
+    #: (:func:`models.catenary.kernels.influence_rows`)
+    INFLUENCE_TOLERANCE = 1e-40
 
     def _load_chunk(self, cache: _ContactCache, element: int) -> None:
         """Influence columns K_eff⁻¹e_j of every contact-wire DOF of the elements
@@ -422,14 +429,16 @@ class CatenaryStepper(StepperBase):
         cols = cols[cols >= 0]
         cache.chunk = (lo, hi)
         if self.kernels is not None:
-            cache.chunk_gt, cache.chunk_btg = self.kernels.influence_rows(
-                self._unit_chol, self._inv_diag2, self.half_bandwidth, cols, self._nl_dofs, self._nl_signs)
+            cache.chunk_gt, cache.chunk_btg, cache.chunk_window = self.kernels.influence_rows(
+                self._unit_chol, self._inv_diag2, self.half_bandwidth, cols, self._nl_dofs, self._nl_signs,
+                self.INFLUENCE_TOLERANCE)
         else:
             unit = np.zeros((n, cols.size), order="F")
             unit[cols, np.arange(cols.size)] = 1.0
             g = self._solve(unit)
             cache.chunk_gt = np.vstack([np.ascontiguousarray(g.T), np.zeros((1, n))])   # last row: zero
             cache.chunk_btg = np.hstack([np.asarray(self._bt_nl @ g), np.zeros((self._bt_nl.shape[0], 1))])
+            cache.chunk_window = np.tile([0, n], (cols.size + 1, 1))
         cache.col_of = np.full(n + 1, cols.size, dtype=np.int64)                    # -1 maps to the zero row
         cache.col_of[cols] = np.arange(cols.size)
 
@@ -438,6 +447,8 @@ class CatenaryStepper(StepperBase):
             self._load_chunk(cache, element)
         cols = cache.col_of[dofs]                      # dof -1 -> index n -> the zero row
         cache.elem_g = g4t = cache.chunk_gt[cols]
+        windows = cache.chunk_window[cols]
+        cache.elem_window = (int(windows[:, 0].min()), int(windows[:, 1].max()))
         cache.elem_btg = cache.chunk_btg[:, cols]
         cache.elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
         cache.element = element
@@ -475,7 +486,7 @@ class CatenaryStepper(StepperBase):
         load_dofs, shape_kept = dofs[keep], n_shape[keep]
         z0 = self.model.static_height(position)[0]
         point = ContactPoint(position, n_shape, load_dofs, shape_kept, z0, z0 + float(shape_kept @ x_free[load_dofs]),
-                             cache.elem_g, cache.elem_btg @ n_shape, dofs)
+                             cache.elem_g, cache.elem_btg @ n_shape, dofs, cache.elem_window)
         return point, cache.elem_etg
 
     def predict(self, positions: Floats) -> StepPrediction:
@@ -626,7 +637,7 @@ class CatenaryStepper(StepperBase):
         for point, force in zip(p.contacts, forces, strict=True):
             if force and point.load_dofs.size:
                 if kern is not None:
-                    kern.add_rows(x_new, w * float(force), point.shape, point.g4t)
+                    kern.add_rows(x_new, w * float(force), point.shape, point.g4t, *point.window)
                 else:
                     x_new += (w * force) * (point.shape @ point.g4t)
         if active.size or self.lam.any():

@@ -1,7 +1,7 @@
 """One timed run in a fresh process, printed as one JSON line: the unit of the harness and of
 ``ab_compare``'s monolithic mode.
 
-    python -m benchmarks.child --mode monolithic --dropper rod [--spans 20] [--duration 2]
+    python -m benchmarks.child --mode monolithic --dropper rod [--spans 20] [--duration 2] [--pantographs 2]
 
 Prints ``{"wall": ..., "build": ..., "run": ..., "loop": ..., "simulated": ..., "rss_mb": ...}``:
 wall = solver import, model build and run (the imports of numpy and the presets not counted),
@@ -37,7 +37,7 @@ def monolithic_solver(preset: Any, dropper: str) -> Any:
 
 def measure(mode: str, dropper: str, preset_name: str = "seed-350", *, spans: int | None = None,
             duration: float | None = None, time_step: float | None = None,
-            build_dir: Path | None = None) -> dict[str, Any]:
+            build_dir: Path | None = None, pantographs: int | None = None) -> dict[str, Any]:
     """Run one case and return its timings (see the module's docstring)."""
     from models.presets import load_preset
     preset = load_preset(preset_name)
@@ -48,6 +48,8 @@ def measure(mode: str, dropper: str, preset_name: str = "seed-350", *, spans: in
         changes["simulation.duration"] = duration
     if time_step:
         changes["simulation.time_step"] = time_step
+    if pantographs:
+        changes["train.pantographs"] = pantographs
     preset = preset.replace(**changes)
     out: dict[str, Any] = {"mode": mode, "dropper": dropper, "preset": preset_name}
     t0 = time.perf_counter()
@@ -77,9 +79,10 @@ def main() -> None:
     ap.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
     ap.add_argument("--time-step", type=float, help="time step, s (default: the preset's)")
     ap.add_argument("--build-dir", type=Path, help="FMU build folder (fmu mode; default: build/fmus)")
+    ap.add_argument("--pantographs", type=int, help="raised pantographs (default: the preset's train)")
     args = ap.parse_args()
     print(json.dumps(measure(args.mode, args.dropper, args.preset, spans=args.spans, duration=args.duration,
-                             time_step=args.time_step, build_dir=args.build_dir)))
+                             time_step=args.time_step, build_dir=args.build_dir, pantographs=args.pantographs)))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,10 @@
 """Performance harness: the seed paper's case (seed-350, 8 s at 350 km/h) for every dropper model,
-through the FMU co-simulation and the monolithic solver; the paper's method (BDF) as baseline;
-linear scaling to an 80-span line; peak memory.
+through the FMU co-simulation and the monolithic solver; the compiled step against the numpy step
+per step; two pantographs against one; the paper's method (BDF) as baseline; linear scaling to an
+80-span line; peak memory.
 
-    python -m benchmarks.harness [--repeat 3] [--skip-bdf] [--skip-scaling] [--json results.json]
+    python -m benchmarks.harness [--repeat 3] [--skip-bdf] [--skip-scaling] [--skip-kernels]
+                                 [--skip-pantographs] [--json results.json]
 
 Every timed run is a fresh process (``python -m benchmarks.child``, so that peak memory is the
 run's own); figures are medians over the repeats, taken in this one invocation. The results and
@@ -21,11 +23,14 @@ from benchmarks.common import DROPPERS, ROOT, machine_line, module_name, parser,
 PRESET = "seed-350"
 
 
-def child(mode: str, dropper: str, *, spans: int | None = None, duration: float | None = None) -> dict[str, Any]:
+def child(mode: str, dropper: str, *, spans: int | None = None, duration: float | None = None,
+          pantographs: int | None = None) -> dict[str, Any]:
     """One run of ``benchmarks.child`` in a fresh process."""
     cmd = [sys.executable, "-m", "benchmarks.child", "--mode", mode, "--dropper", dropper, "--preset", PRESET]
     if spans:
         cmd += ["--spans", str(spans)]
+    if pantographs:
+        cmd += ["--pantographs", str(pantographs)]
     if duration:
         cmd += ["--duration", repr(duration)]
     proc = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=ROOT)
@@ -47,6 +52,8 @@ def main() -> None:
     ap.add_argument("--duration", type=float, help="simulated time of the dropper-model runs, s (default: 8)")
     ap.add_argument("--skip-bdf", action="store_true", help="leave out the BDF baseline")
     ap.add_argument("--skip-scaling", action="store_true", help="leave out the 20- and 80-span runs")
+    ap.add_argument("--skip-kernels", action="store_true", help="leave out the compiled against numpy step")
+    ap.add_argument("--skip-pantographs", action="store_true", help="leave out two pantographs against one")
     args = ap.parse_args()
     from models.presets import load_preset
     preset = load_preset(PRESET)
@@ -80,6 +87,28 @@ def main() -> None:
     print(f"  spring / rod {ratios['spring/rod']:.2f}   (target <= 1.0)")
     for d in DROPPERS:
         print(f"  {d}: co-simulation / monolithic {ratios[f'{d}: fmu/monolithic']:.2f}   (target <= 1.3)")
+    if not args.skip_kernels:
+        from benchmarks.kernels import compile_costs, step_times
+        results["kernels"] = [step_times(d, args.repeat, 2.0) for d in DROPPERS]
+        results["compile"] = compile_costs()
+        print("\nper step, monolithic, 2 s, interleaved in one process (median of "
+              f"{args.repeat} pairs):\n")
+        print("| dropper | numpy (µs/step) | compiled (µs/step) | numpy / compiled |\n|---|---|---|---|")
+        for r in results["kernels"]:
+            print(f"| {r['dropper']} | {r['numpy_us']:.0f} | {r['compiled_us']:.0f} | {r['ratio']:.2f} |")
+        c = results["compile"]
+        print(f"\nkernels: {c['first_s']:.1f} s to compile on a fresh machine; {c['later_s']:.2f} s to load in a "
+              f"later process, {c['other_folder_s']:.2f} s from another folder (an FMU's new extraction)   "
+              "(target <= 1 s)", flush=True)
+    if not args.skip_pantographs:
+        two = {mode: median_runs(mode, "rod", args.repeat, duration=args.duration, pantographs=2)
+               for mode in ("fmu", "monolithic")}
+        results["pantographs"] = {mode: {**r, "ratio_to_one": r["wall"] / rows[("rod", mode)]["wall"]}
+                                  for mode, r in two.items()}
+        print("\ntwo pantographs (200 m apart) against one, rod:")
+        for mode, r in results["pantographs"].items():
+            print(f"  {'FMU co-simulation' if mode == 'fmu' else 'monolithic'}: {r['wall']:.2f} s against "
+                  f"{rows[('rod', mode)]['wall']:.2f} s, ratio {r['ratio_to_one']:.2f}   (target <= 1.3)", flush=True)
     if not args.skip_scaling:
         a = median_runs("monolithic", "rod", args.repeat, spans=20, duration=2.0)
         b = median_runs("monolithic", "rod", args.repeat, spans=80, duration=2.0)

@@ -6,6 +6,8 @@ the number of contact ports used (one per pantograph: port 1 has the plain varia
 the suffix ``_k``); the static start against each pantograph's head, given by three parameters per
 port; the monitored span; the folder where every dropper's force is written at terminate. Failures
 are logged and refused through the FMI status (do_step returns fmi2Discard), never raised."""
+import warnings
+
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
@@ -97,7 +99,11 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
                 preset = preset.replace(**{"train.pantographs": count})
             self._count = preset.train.pantographs
             heads = self._heads(self._count) if self.static_start else None
-            self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
+            with warnings.catch_warnings(record=True) as caught:   # e.g. the numpy step instead of the compiled one
+                warnings.simplefilter("always")
+                self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
+            for warning in caught:
+                self.log(str(warning.message), Fmi2Status.warning)
             forces = self._slave.initialize(positions=preset.start_positions(), speed=self.speed, heads=heads)
             for port in range(self._count):
                 setattr(self, port_name("contact_force", port), float(forces[port]))

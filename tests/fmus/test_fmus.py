@@ -443,3 +443,28 @@ def test_an_unequal_irregular_stitched_line_through_the_fmus_matches_monolithic(
                          duration=preset.duration, options=CouplingOptions().for_time_step(sim.time_step))
     mono = MonolithicSolver(preset).run().contact_force
     assert np.abs(res.contact_force - mono).max() < 1e-6
+
+
+HOST_WITHOUT_NUMBA = '''
+import sys
+sys.modules["numba"] = None                     # numba missing in this host
+from master.fmu import FmuInstance
+with FmuInstance({fmu!r}, "cat") as fmu:
+    fmu.setup({{"preset": "en50318-2002"}})
+    fmu.set(contact_force=100.0)
+    fmu.do_step(0.0, 5e-4)
+    print("wire", fmu.get_reals(["wire_height"])[0])
+    for message in fmu.messages:
+        print("message", message)
+'''
+
+
+def test_the_catenary_fmu_without_numba_logs_it_and_steps(fmus, tmp_path):
+    """Where numba cannot be imported, the catenary FMU says so through the FMI logger (a warning)
+    and runs the numpy step."""
+    code = HOST_WITHOUT_NUMBA.format(fmu=str(fmus["PantocatCatenary"]))
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in proc.stdout.splitlines())
+    warned = [line for line in proc.stdout.splitlines() if line.startswith("message") and "numpy step" in line]
+    assert warned and "[1]" in warned[0], proc.stdout[-2000:]

@@ -448,7 +448,8 @@ class CatenaryStepper(StepperBase):
         cols = cache.col_of[dofs]                      # dof -1 -> index n -> the zero row
         cache.elem_g = g4t = cache.chunk_gt[cols]
         windows = cache.chunk_window[cols]
-        cache.elem_window = (int(windows[:, 0].min()), int(windows[:, 1].max()))
+        windows = windows[windows[:, 1] > windows[:, 0]]           # a constrained DOF's zero row adds nothing
+        cache.elem_window = (int(windows[:, 0].min()), int(windows[:, 1].max())) if windows.size else (0, 0)
         cache.elem_btg = cache.chunk_btg[:, cols]
         cache.elem_etg = np.where((dofs >= 0)[:, None], g4t[:, np.maximum(dofs, 0)].T, 0.0)
         cache.element = element

@@ -75,6 +75,11 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             partial = out[name].with_suffix(".fmu.partial")       # same folder: the rename is atomic
             shutil.copyfile(built, partial)
             os.replace(partial, out[name])
+    # compile the catenary's kernels now, once per machine: the FMUs' copy of them has the same
+    # text and finds them in the same cache (models/catenary/compiled.py), so their first run
+    # does not pay for it
+    from models.catenary import compiled
+    compiled.load()
     return out
 
 

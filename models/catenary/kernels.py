@@ -17,31 +17,9 @@ import numpy as np
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
-@jit
-def known_rhs(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, k_diag: np.ndarray, kd: int,
-              out: np.ndarray) -> None:
-    """out = M·ym + K·yk with ym, yk = coef·[x; v; a] (rows 0 and 1 of ``coef``), M and K symmetric,
-    stored by their upper diagonals (``diag[d, i] = A[i, i + d]``, d = 0…kd: :func:`diagonals`), so
-    that every pass runs along contiguous memory."""
-    n = state.shape[1]
-    ym = np.empty(n)
-    yk = np.empty(n)
-    for j in range(n):
-        x, v, a = state[0, j], state[1, j], state[2, j]
-        ym[j] = coef[0, 0] * x + coef[0, 1] * v + coef[0, 2] * a
-        yk[j] = coef[1, 0] * x + coef[1, 1] * v + coef[1, 2] * a
-    for i in range(n):
-        out[i] = m_diag[0, i] * ym[i] + k_diag[0, i] * yk[i]
-    for d in range(1, kd + 1):
-        dm, dk = m_diag[d], k_diag[d]
-        for i in range(n - d):                         # above the diagonal: A[i, i+d]·y[i+d]
-            out[i] += dm[i] * ym[i + d] + dk[i] * yk[i + d]
-        for i in range(n - d):                         # below it, by symmetry: A[i, i+d]·y[i]
-            out[i + d] += dm[i] * ym[i] + dk[i] * yk[i]
-
-
 def diagonals(matrix: Any, kd: int) -> np.ndarray:
-    """The upper diagonals of a symmetric sparse matrix, ``diag[d, i] = A[i, i + d]``, shape (kd + 1, n)."""
+    """The upper diagonals of a symmetric sparse matrix, ``diag[d, i] = A[i, i + d]``, shape (kd + 1, n):
+    the layout :func:`predict` multiplies by, one contiguous pass per diagonal."""
     coo = matrix.tocoo()
     upper = coo.col >= coo.row
     if (coo.col[upper] - coo.row[upper]).max(initial=0) > kd:
@@ -113,23 +91,40 @@ def element_forces(x: np.ndarray, v: np.ndarray, dofs: np.ndarray, signs: np.nda
 
 
 @jit
-def predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, k_diag: np.ndarray, kd: int,
-            end_dofs: np.ndarray, end_c: np.ndarray, pc: np.ndarray, lam: np.ndarray, bl_dofs: np.ndarray,
-            bl_signs: np.ndarray, af: float, load_dofs: np.ndarray, load_values: np.ndarray, unit: np.ndarray,
-            inv_diag2: np.ndarray, nl_dofs: np.ndarray, nl_signs: np.ndarray, f0: np.ndarray,
+def predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, a_over_b: float, inv_b: float,
+            c_over_b: float, kd: int, end_dofs: np.ndarray, end_c: np.ndarray, pc: np.ndarray, lam: np.ndarray,
+            bl_dofs: np.ndarray, bl_signs: np.ndarray, af: float, load_dofs: np.ndarray, load_values: np.ndarray,
+            unit: np.ndarray, inv_diag2: np.ndarray, nl_dofs: np.ndarray, nl_signs: np.ndarray, f0: np.ndarray,
             damping: np.ndarray, h_coef: np.ndarray, kappa: np.ndarray, kt: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray]:
-    """The first phase of a step (:meth:`CatenaryStepper.predict`) in one call: the known
-    right-hand side r_n (the M and K products, the dampers outside Rayleigh's C, the t_n share αf
-    of the corrections and of the contact loads) solved for x_free, and the offsets q. (One pass
-    per diagonal and per triangle: a fused sweep that builds each row and substitutes it at once
-    measured 1.7 times slower, its inner loops branching.)"""
+    """The first phase of a step (:meth:`CatenaryStepper.predict`) in one call: x_free, the
+    solution with the known right-hand side r_n (the t_n share αf of the corrections and of the
+    contact loads included), and the offsets q.
+
+    With K_eff = a·M + b·K + c_eff·C_end (C_end the dampers outside Rayleigh's C), r_n = M·ym +
+    K·yk + C_end·pc·S becomes M·(ym − (a/b)·yk) + K_eff·yk/b + C_end·(pc·S − (c_eff/b)·yk), so that
+    x_free = K_eff⁻¹·[M·(ym − (a/b)·yk) + the sparse parts] + yk/b: no product with K, whose
+    diagonals would be a fifth of the step's working set (``inv_b`` = 1/b, ``c_over_b`` = c_eff/b)."""
     n = state.shape[1]
+    ym = np.empty(n)
+    yk = np.empty(n)
+    for j in range(n):
+        x, v, a = state[0, j], state[1, j], state[2, j]
+        ykj = coef[1, 0] * x + coef[1, 1] * v + coef[1, 2] * a
+        ym[j] = coef[0, 0] * x + coef[0, 1] * v + coef[0, 2] * a - a_over_b * ykj
+        yk[j] = ykj
     rhs = np.empty(n)
-    known_rhs(state, coef, m_diag, k_diag, kd, rhs)
+    for i in range(n):
+        rhs[i] = m_diag[0, i] * ym[i]
+    for d in range(1, kd + 1):
+        dm = m_diag[d]
+        for i in range(n - d):                         # above the diagonal: M[i, i+d]·y[i+d]
+            rhs[i] += dm[i] * ym[i + d]
+        for i in range(n - d):                         # below it, by symmetry
+            rhs[i + d] += dm[i] * ym[i]
     for e in range(end_dofs.size):
         d = end_dofs[e]
-        rhs[d] += end_c[e] * (pc[0] * state[0, d] + pc[1] * state[1, d] + pc[2] * state[2, d])
+        rhs[d] += end_c[e] * (pc[0] * state[0, d] + pc[1] * state[1, d] + pc[2] * state[2, d] - c_over_b * yk[d])
     if af != 0.0:
         for e in range(lam.size):
             if lam[e] != 0.0:
@@ -138,6 +133,8 @@ def predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, k_diag: np.
         for i in range(load_dofs.size):
             rhs[load_dofs[i]] += af * load_values[i]
     solve_unit(unit, inv_diag2, kd, rhs)
+    for j in range(n):
+        rhs[j] += yk[j] * inv_b
     return rhs, offsets(state, rhs, nl_dofs, nl_signs, f0, damping, h_coef, kappa, kt)
 
 
@@ -319,7 +316,6 @@ def warm_up() -> None:
     unit = np.asfortranarray(np.vstack([np.zeros(n), np.ones(n)]))
     coef = np.zeros((2, 3))
     out = np.zeros(n)
-    known_rhs(state, coef, diag, diag, kd, out)
     solve_unit(unit, np.ones(n), kd, out)
     advance(state, out, coef, np.empty((3, n)))
     dofs, signs = np.zeros((1, 2), dtype=np.int64), np.zeros((1, 2))
@@ -327,7 +323,7 @@ def warm_up() -> None:
     offsets(state, out, dofs, signs, vals, vals, np.zeros(3), vals, vals)
     element_forces(out, out, dofs, signs, vals, vals, vals, vals)
     none = np.zeros(0, dtype=np.int64)
-    predict(state, coef, diag, diag, kd, none, np.zeros(0), np.zeros(3), vals, dofs, signs, 0.5, none,
+    predict(state, coef, diag, 1.0, 1.0, 1.0, kd, none, np.zeros(0), np.zeros(3), vals, dofs, signs, 0.5, none,
             np.zeros(0), unit, np.ones(n), dofs, signs, vals, vals, np.zeros(3), vals, vals)
     add_columns(out, 1.0, np.zeros((n, 2), order="F"), none, np.zeros(0))
     add_rows(out, 1.0, np.zeros(4), np.zeros((4, n)), 0, n)

@@ -329,7 +329,9 @@ class CatenaryStepper(StepperBase):
         if self.kernels is not None:
             kd = self.half_bandwidth
             self._m_diag = self.kernels.diagonals(model.M, kd)
-            self._k_diag = self.kernels.diagonals(model.K, kd)
+            # K_eff = a·M + b·K + c_eff·C_end: the compiled prediction needs no product with K
+            a, b = c.m_eff + c.c_eff * self._alpha, c.c_eff * self._beta + c.k_eff
+            self._split = (a / b, 1.0 / b, c.c_eff / b)
             self._spare = np.zeros((3, n))                 # the state arrays swap: no allocation a step
         # piecewise-linear elements: influence vectors Z = K_eff⁻¹B and capacitance matrix BᵀZ
         nl = self.nonlinear
@@ -462,11 +464,7 @@ class CatenaryStepper(StepperBase):
                                            bl.stiffness, bl.damping, self.lam)
 
     def _known_rhs(self) -> np.ndarray:
-        if self.kernels is not None:
-            rhs = np.empty(self.model.n_dof)
-            self.kernels.known_rhs(self._state, self._rhs_coef, self._m_diag, self._k_diag, self.half_bandwidth, rhs)
-        else:
-            rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
+        rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
         if self._end_dofs.size:
             rhs[self._end_dofs] += self._end_c * (self._pc @ self._state[:, self._end_dofs])
         return self._add_previous_loads(rhs)
@@ -501,7 +499,7 @@ class CatenaryStepper(StepperBase):
             self._check_count(positions, "positions")
         if self.kernels is not None:
             x_free, q = self.kernels.predict(
-                self._state, self._rhs_coef, self._m_diag, self._k_diag, self.half_bandwidth, self._end_dofs,
+                self._state, self._rhs_coef, self._m_diag, *self._split, self.half_bandwidth, self._end_dofs,
                 self._end_c, self._pc, self.lam, self._bl_dofs, self._bl_signs,
                 self.coef.alpha_f, self.load_dofs, self.load_values, self._unit_chol, self._inv_diag2,
                 self._nl_dofs, self._nl_signs, self._f0_nl, self._damping_nl, self._h_coef, self._kappa_nl, self._kt)

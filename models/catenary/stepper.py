@@ -287,12 +287,12 @@ class CatenaryStepper(StepperBase):
 
     Hot-path layout: the state is one (3, n) array S = [x, v, a], so that the known right-hand side
     is a (2 × 3)·S product followed by one sparse product with [M K], and the velocity/acceleration
-    update a single (2 × 3)·S product. ``compiled`` (default: when numba provides them) runs the
-    passes over the DOF vector as compiled kernels (:mod:`models.catenary.kernels`) instead.
+    update a single (2 × 3)·S product. Where numba provides them, the passes over the DOF vector
+    run as compiled kernels instead (:mod:`models.catenary.compiled`; ``kernels = None`` chooses
+    the numpy step).
     """
 
-    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1,
-                 compiled: bool | None = None):
+    def __init__(self, model: CatenaryModel, dt: float, scheme: GeneralizedAlpha, contacts: int = 1):
         super().__init__(model, dt, scheme, contacts)
         c = self.coef
         n = model.n_dof
@@ -323,9 +323,7 @@ class CatenaryStepper(StepperBase):
         self._state = np.zeros((3, n))
         self._bind()
         #: the compiled kernels, or None for the numpy step
-        self.kernels = compiled_step.load() if compiled is not False else None
-        if compiled and self.kernels is None:
-            raise RuntimeError("compiled catenary kernels requested, but numba cannot provide them")
+        self.kernels = compiled_step.load()
         if self.kernels is not None:
             kd = self.half_bandwidth
             self._m_diag = self.kernels.diagonals(model.M, kd)
@@ -402,10 +400,6 @@ class CatenaryStepper(StepperBase):
         self._bind()
 
     def _solve(self, rhs: np.ndarray) -> np.ndarray:
-        if rhs.ndim == 1 and self.kernels is not None:
-            x = np.array(rhs, dtype=float)
-            self.kernels.solve_unit(self._unit_chol, self._inv_diag2, self.half_bandwidth, x)
-            return x
         if rhs.ndim == 1:
             z = blas.dtbsv(self.half_bandwidth, self._unit_chol, rhs, trans=1, diag=1)
             z *= self._inv_diag2

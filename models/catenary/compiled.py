@@ -1,13 +1,13 @@
 """The compiled catenary step: whether to use it, and where it is cached.
 
 :class:`models.catenary.stepper.CatenaryStepper` spends most of a step in a few passes over the
-DOF vector: the known right-hand side (two banded symmetric products, with M and K), the solve
-with the factorized effective matrix (two unit-triangular banded solves and a scaling), the
-switching elements' offsets, the contact forces' response, the state update and the recording
-of every element force. :mod:`models.catenary.kernels` has each as one loop, compiled once per
-machine by numba. :func:`load` returns that module, or None (with a warning) when numba is
-missing or fails: the stepper then keeps its numpy path, which is the reference the kernels are
-tested against (``tests/core/test_kernels.py``).
+DOF vector: the known right-hand side (banded symmetric products), the solve with the factorized
+effective matrix (two unit-triangular banded solves and a scaling), the switching elements'
+offsets, the contact forces' response, the state update and the recording of every element
+force. :mod:`models.catenary.kernels` has each as loops compiled once per machine by numba (the
+right-hand side there needs the product with M only). :func:`load` returns that module, or None
+(with a warning) when numba is missing or fails: the stepper then keeps its numpy path, which is
+the reference the kernels are tested against (``tests/core/test_kernels.py``).
 
 **Compiled once per machine.** numba caches a compiled function beside its source, keyed on the
 source file's content but filed under a folder named after the file's directory. An FMU host

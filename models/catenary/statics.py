@@ -73,11 +73,13 @@ class StaticShape:
     stitch_slope: np.ndarray
 
 
-def _wire_system(stations: Stations, wire: WireParams, gravity: float) -> tuple[sp.csr_matrix, np.ndarray]:
-    """Bending + tension stiffness and self-weight load of one wire on DOFs [w0, θ0, w1, θ1, ...]."""
+def _wire_system(stations: Stations, wire: WireParams, gravity: float, n: int | None = None
+                 ) -> tuple[sp.csr_matrix, np.ndarray]:
+    """Bending + tension stiffness and self-weight load of one wire on DOFs [w0, θ0, w1, θ1, ...],
+    in a system of n DOFs (default: the wire's own 2·stations)."""
     s = np.arange(stations.n - 1)
     dofs = np.stack([2 * s, 2 * s + 1, 2 * s + 2, 2 * s + 3], axis=1)
-    return _beam_system(stations.element_lengths, dofs, wire, gravity, 2 * stations.n)
+    return _beam_system(stations.element_lengths, dofs, wire, gravity, n or 2 * stations.n)
 
 
 def _beam_system(length: np.ndarray, dofs: np.ndarray, wire: WireParams, gravity: float, n: int
@@ -113,12 +115,9 @@ def _hanging_wires(params: CatenaryParams, stations: Stations) -> _HangingWires:
         n += inner.size
         stitch_t[a:b + 1] = n + np.arange(b + 1 - a)
         n += b + 1 - a
-    s = np.arange(ns - 1)
-    k, load = _wire_system(stations, params.messenger_wire, g)
-    if n > 2 * ns:
-        k = sp.block_diag([k, sp.csr_matrix((n - 2 * ns, n - 2 * ns))]).tocsr()
-        load = np.append(load, np.zeros(n - 2 * ns))
+    k, load = _wire_system(stations, params.messenger_wire, g, n)
     if params.stitch_wire is not None:
+        s = np.arange(ns - 1)
         e = s[(stitch_t[s] >= 0) & (stitch_t[s + 1] >= 0)]
         dofs = np.stack([stitch_w[e], stitch_t[e], stitch_w[e + 1], stitch_t[e + 1]], axis=1)
         k_s, load_s = _beam_system(stations.element_lengths[e], dofs, params.stitch_wire.wire, g, n)

@@ -3,39 +3,65 @@ registered from its declaration in :mod:`models.interface`, failure reporting, a
 which holds the registered variables plus the whole internal state of the slave (``self._slave``),
 serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
 into fmi2Fatal)."""
+import json
 import pickle
 import traceback
+from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
 
-from models.interface import Unit
+from models.interface import CASE_FILE, Unit
 
-_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
+_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String,
+          "Enumeration": Integer}   # an enumeration is an Integer to FMI 2.0's calls (its type: the XML)
+
+
+def case_start_values(slave):
+    """The start values of a case FMU (its resources' ``case.json``), or {} for a generic FMU."""
+    resources = getattr(slave, "resources", None)
+    if not resources:
+        return {}
+    path = Path(resources) / CASE_FILE
+    if not path.is_file():
+        return {}
+    return json.loads(path.read_text(encoding="utf-8"))
 
 
 def register_unit(slave, unit: Unit, getters=None):
     """Register every variable of ``unit`` on ``slave``, in the declaration's order, each starting
-    at its start value. Outputs in ``getters`` (name -> callable) are computed when read (no
+    at its start value (a case FMU's from its resources, :func:`case_start_values`). Outputs in
+    ``getters`` (name -> callable) are computed when read (no
     setter: nothing to restore); the others are attributes of the slave."""
     getters = getters or {}
+    try:
+        case = case_start_values(slave)
+    except (OSError, ValueError) as err:
+        case = {}
+        slave._failed = f"the case of this FMU ({CASE_FILE}) cannot be read: {err}"
     for v in unit.variables:
         kind = _TYPES[v.type]
-        description = f"{v.description} [{v.unit}]" if v.unit not in ("", "–") else v.description
+        description = v.description            # the unit is the XML's (master.fmu writes it)
+        start = case.get(v.name, v.start)
         if v.causality == "parameter":
-            setattr(slave, v.name, v.start)
+            setattr(slave, v.name, start)
             slave.register_variable(kind(v.name, causality=Fmi2Causality.parameter,
                                          variability=Fmi2Variability.fixed, description=description))
         elif v.causality == "input":
-            setattr(slave, v.name, v.start)
+            setattr(slave, v.name, start)
             slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description))
         else:
             extra = {"variability": Fmi2Variability.discrete} if v.type in ("Integer", "Boolean") else {}
             if v.name in getters:
                 extra["getter"] = getters[v.name]
             else:
-                setattr(slave, v.name, v.start)
+                setattr(slave, v.name, start)
             slave.register_variable(kind(v.name, causality=Fmi2Causality.output, initial=Fmi2Initial.exact,
                                          description=description, **extra))
+
+
+#: a communication step within this share of the internal step of a whole multiple of it is that
+#: multiple: the round-off of a host's accumulated time (OMSimulator's last step of 5e-14 s is none)
+STEP_TOLERANCE = 1e-6
 
 
 class SlaveStateMixin:
@@ -58,6 +84,27 @@ class SlaveStateMixin:
         """Log a refused step; the instance stays usable (e.g. after a state rollback)."""
         self.log(message, self.error_status)
         return False
+
+    def _step_error(self, message):
+        """Answer a step that can never succeed with fmi2Error (the FMUs' own binary returns the
+        status a do_step returns as a number): the host stops with the reason instead of retrying.
+        The instance refuses every later step too."""
+        self._failed = message
+        self.log(message, self.error_status)
+        return int(self.error_status)
+
+    def _whole_steps(self, current_time, step_size):
+        """The internal steps in a communication step of ``step_size`` s (0 for a residual of a
+        host's accumulated time of at most :data:`STEP_TOLERANCE` internal steps), or None with
+        the step answered by :meth:`_step_error` when it is no whole multiple of the internal step."""
+        dt = self._slave.dt
+        k = round(step_size / dt)
+        if abs(step_size - k * dt) <= STEP_TOLERANCE * dt:
+            return k
+        self._step_error(f"step at t = {current_time!r} s of {step_size!r} s refused: this FMU takes communication "
+                         f"steps of a whole number of its internal step {dt!r} s (the preset's "
+                         "simulation.time_step); step with a multiple of it")
+        return None
 
     def _check_step(self, current_time, step_size):
         """The reason to refuse a step that FMI 2.0 does not allow, or None: after terminate, or at a

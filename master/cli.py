@@ -111,11 +111,16 @@ def _sweep_values(args: argparse.Namespace) -> dict[str, list[object]]:
     return values
 
 
-def _add_case_options(parser: argparse.ArgumentParser) -> None:
-    """The options that pick and change the simulated case (shared by run and export-ssp)."""
+#: the options of _add_case_options (build-fmus writes case FMUs when one is given)
+CASE_OPTIONS = ("dropper", "preset", "speed", "duration", "time_step", "dropper_loads", "pantographs", "spacing",
+                "set")
+
+
+def _add_case_options(parser: argparse.ArgumentParser, *, preset_default: str | None = "seed-350") -> None:
+    """The options that pick and change the simulated case (shared by run, export-ssp and build-fmus)."""
     from models.catenary.droppers import DROPPER_MODELS
     parser.add_argument("--dropper", choices=tuple(DROPPER_MODELS), help="dropper model (default: the preset's)")
-    parser.add_argument("--preset", default="seed-350", help="preset name or TOML file (default: seed-350)")
+    parser.add_argument("--preset", default=preset_default, help="preset name or TOML file (default: seed-350)")
     parser.add_argument("--speed", type=float, help="train speed, km/h")
     parser.add_argument("--duration", type=float, help="simulated time, s (default: the preset's)")
     parser.add_argument("--time-step", type=float, help="integration time step, s")
@@ -144,6 +149,10 @@ def build_parser() -> argparse.ArgumentParser:
     from master.cosim import COUPLINGS
     run.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel",
                      help="co-simulation ordering (default: gauss-seidel)")
+    run.add_argument("--hold-force", action="store_true",
+                     help="with --coupling jacobi: give the catenary the contact force of the exchange's start as "
+                          "it is (what fixed-step FMI hosts such as OMSimulator, libcosim, ecos and a parallel "
+                          "container compute) instead of extrapolating it from the last two exchanges")
     run.add_argument("--iterations", type=int, default=0,
                      help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
     run.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
@@ -215,9 +224,12 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--out", type=Path, default=Path("results") / "study",
                     help="study folder (default: results/study); an earlier study there is resumed")
     st.add_argument("--quiet", action="store_true", help="print nothing but errors and the final line")
-    build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs")
-    build.add_argument("--out", type=Path, help="build folder (default: build/fmus)")
-    build.add_argument("--force", action="store_true", help="rebuild even when up to date")
+    build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs; with any case "
+                                              "option, the case FMUs of that case")
+    _add_case_options(build, preset_default=None)
+    build.add_argument("--out", type=Path, help="build folder (default: build/fmus; case FMUs: "
+                                                "build/case-fmus/<preset>-<dropper>-<speed>)")
+    build.add_argument("--force", action="store_true", help="rebuild the generic FMUs even when up to date")
     return parser
 
 
@@ -244,25 +256,26 @@ def _solver_options(args: argparse.Namespace):
     from master.cosim import CouplingOptions
     from master.fmu import DEFAULT_BUILD_DIR
     from master.run import SolverOptions
+    hold = getattr(args, "hold_force", False)
     coupling = CouplingOptions(exchange_period=getattr(args, "exchange_period", None),
                                coupling=getattr(args, "coupling", "gauss-seidel"),
-                               iterations=getattr(args, "iterations", 0))
+                               iterations=getattr(args, "iterations", 0), extrapolate=not hold)
+    if hold and coupling.coupling != "jacobi":
+        raise UsageError("--hold-force applies to --coupling jacobi (Gauss-Seidel steps the catenary with the new "
+                         "force)")
     if args.monolithic and coupling != CouplingOptions():
-        raise UsageError("--exchange-period, --coupling and --iterations apply to the co-simulation, not --monolithic")
+        raise UsageError("--exchange-period, --coupling, --hold-force and --iterations apply to the co-simulation, "
+                         "not --monolithic")
     return SolverOptions(monolithic=args.monolithic, coupling=coupling, build_dir=args.build_dir or DEFAULT_BUILD_DIR)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     preset = _resolve_preset(args)
-    sim = preset.simulation
     from master.run import run_case
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
     options = _solver_options(args)
-    train = preset.train
-    gaps = sorted(set(train.gaps))
-    spacing = "" if train.pantographs == 1 else f"-{train.pantographs}pan-{'-'.join(f'{g:g}' for g in gaps)}m"
-    out = args.out or Path("results") / f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}{spacing}"
+    out = args.out or Path("results") / _case_name(preset)
     _check_build_dir(args.build_dir)
     from master.run import check_run
     check_run(preset, section=args.section)          # a mistake is the only line printed
@@ -390,11 +403,33 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _case_name(preset) -> str:
+    """``<preset>-<dropper>-<speed>[-<n>pan-<spacing>m]``: the default folder name of a case."""
+    sim, train = preset.simulation, preset.train
+    gaps = sorted(set(train.gaps))
+    spacing = "" if train.pantographs == 1 else f"-{train.pantographs}pan-{'-'.join(f'{g:g}' for g in gaps)}m"
+    return f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}{spacing}"
+
+
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.fmu import DEFAULT_BUILD_DIR, build_fmus
     _check_build_dir(args.out, "--out")
-    for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
+    given = [name for name in CASE_OPTIONS if getattr(args, name) not in (None, False, [])]
+    if not given:
+        for name, path in build_fmus(args.out or DEFAULT_BUILD_DIR, force=args.force).items():
+            print(f"{name}: {path}")
+        return 0
+    from master.case_fmus import build_case_fmus
+    args.preset = args.preset or "seed-350"
+    preset = _resolve_preset(args)
+    out = args.out or Path("build") / "case-fmus" / _case_name(preset)
+    if args.force:
+        build_fmus(DEFAULT_BUILD_DIR, force=True)
+    sim = preset.simulation
+    for name, path in build_case_fmus(preset, args.preset, out).items():
         print(f"{name}: {path}")
+    print(f"case FMUs of {_case_name(preset)}: step {sim.time_step:g} s, stop time {preset.duration:g} s "
+          "(their DefaultExperiment); a host that sets no parameter runs this case")
     return 0
 
 

@@ -26,9 +26,10 @@ from typing import Any, Generic, Literal, Protocol, TypeVar, get_args
 import numpy as np
 
 from master.fmu import FmuInstance
+from models.coupling.case import preset_static_heads
 from models.coupling.record import Recorder
 from models.coupling.slaves import CatenarySlave, PantographSlave
-from models.coupling.start import PantographStatics, StaticHead
+from models.coupling.start import StaticHead
 from models.interface import (
     CATENARY,
     PANTOGRAPH,
@@ -41,7 +42,6 @@ from models.interface import (
     port_name,
     record_names,
 )
-from models.pantograph.model import PantographModel
 from models.params import ParameterError
 from models.presets import Preset
 from models.timegrid import step_count, whole_multiple
@@ -157,15 +157,6 @@ class DirectPantograph(_DirectPort[PantographSlave]):
 
     def outputs(self) -> HeadSignals:
         return self.slave.outputs()
-
-
-def preset_static_heads(preset: Preset) -> list[StaticHead]:
-    """Each pantograph's head of ``preset`` at its speed and roof position at time 0, as the
-    catenary's static start needs it (leading first)."""
-    vehicle = Vehicle.of(preset)
-    speed = preset.simulation.speed_kmh
-    return [PantographStatics.of(PantographModel(p), speed, *vehicle.base(0.0, i)).head
-            for i, p in enumerate(preset.pantographs)]
 
 
 def preset_static_head(preset: Preset) -> StaticHead:

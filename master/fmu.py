@@ -24,7 +24,9 @@ from xml.etree import ElementTree
 
 from master.errors import FmiStatus, FmuError
 from master.files import private_temp_dir
+from master.model_description import declare_units
 from master.native import NATIVE_SOURCES, NativeBinaries, NativeBuildError, compile_binaries, native_wanted
+from models import interface
 
 _log = logging.getLogger(__name__)
 
@@ -36,6 +38,7 @@ FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py
                "PantocatVehicle": ROOT / "fmus" / "vehicle" / "vehicle_fmu.py"}
 FMU_COMMON = ROOT / "fmus" / "fmu_common.py"    # bundled with every FMU
 DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
+UNITS = {unit.model_identifier: unit for unit in interface.UNITS}
 
 
 def _sources() -> list[Path]:
@@ -66,7 +69,7 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             sources = _stage(stage, script)
             env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(stage), os.environ.get("PYTHONPATH", "")]))
             cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(sources[0]), *map(str, sources[1:]),
-                   "-d", tmp, "--handle-state", "--serialize-state"]
+                   "-d", tmp, "--handle-state", "--serialize-state", "--no-variable-step"]
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
             built = Path(tmp) / f"{name}.fmu"
             if proc.returncode != 0 or not built.exists():
@@ -116,7 +119,8 @@ def _stage(stage: Path, script: Path) -> list[Path]:
 
 def _finish(fmu: Path, model_identifier: str, work: Path) -> None:
     """Rewrite the built FMU: modelDescription.xml with outputs that depend on no input directly
-    (dependencies=""), and the FMUs' own binary in place of pythonfmu's where it compiles here."""
+    (dependencies=""), the units and enumerations of :mod:`models.interface`, and the FMUs' own
+    binary in place of pythonfmu's where it compiles here."""
     with zipfile.ZipFile(fmu) as zin:
         items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
     root = ElementTree.fromstring(items["modelDescription.xml"])
@@ -124,6 +128,7 @@ def _finish(fmu: Path, model_identifier: str, work: Path) -> None:
     if outputs is not None:
         for unknown in outputs.findall("Unknown"):
             unknown.set("dependencies", "")
+    declare_units(root, UNITS[model_identifier])
     items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
     binaries = _native_binaries(model_identifier, root.get("guid", ""), work)
     if binaries is not None:
@@ -281,7 +286,7 @@ class FmuInstance:
             vr = [self.vr[name]]
             if kind == "Real":
                 self.call(f"set {name}", self.slave.setReal, vr, [float(value)])
-            elif kind == "Integer":
+            elif kind in ("Integer", "Enumeration"):
                 self.call(f"set {name}", self.slave.setInteger, vr, [int(value)])
             elif kind == "Boolean":
                 self.call(f"set {name}", self.slave.setBoolean, vr, [bool(value)])

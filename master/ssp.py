@@ -1,5 +1,7 @@
 """SSP 1.0 export: the catenary, pantograph and vehicle FMUs with their connections and parameter
-bindings, for FMI importers that run SSP files (libcosim, ecos, ...).
+bindings, for FMI importers that run SSP files (libcosim, ecos, OMSimulator, ...). The FMUs inside
+are the case FMUs (:mod:`master.case_fmus`): a host that applies no parameter binding runs the
+case too.
 
 One pantograph instance per pantograph of the train (``pantograph``, ``pantograph_2``, ...), each
 wired to its own contact port of the catenary; the pantographs' positions and the car-roof motion
@@ -11,19 +13,17 @@ pantograph's wire inputs), from the static equilibrium computed here, so that an
 not propagate connections during initialization still starts consistently."""
 from __future__ import annotations
 
+import tempfile
 import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from master.cosim import Vehicle, fmu_parameters, preset_static_heads
+from master.case_fmus import carried_preset, case_parameters, experiment_of, write_case_fmu
 from master.files import OutputError, check_writable_parent
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
 from models import interface
-from models.catenary.irregularity import profile_text
-from models.coupling.slaves import CatenarySlave
-from models.interface import instance_name, port_name
-from models.presets import Preset
-from models.train import roof_motion_text
+from models.interface import instance_name
+from models.presets import Preset, available_presets
 
 UNITS = {unit.name: unit for unit in interface.UNITS}
 SOURCES = {name: unit.model_identifier for name, unit in UNITS.items()}
@@ -32,9 +32,10 @@ SOURCES = {name: unit.model_identifier for name, unit in UNITS.items()}
 PARAMETER_SET = "case"
 
 
-def connectors(unit: interface.Unit) -> list[tuple[str, str]]:
-    """(name, kind) of the Real inputs and outputs of ``unit``: its SSP connectors."""
-    return [(v.name, v.causality) for v in unit.variables if v.causality in ("input", "output") and v.type == "Real"]
+def connectors(unit: interface.Unit) -> list[tuple[str, str, str]]:
+    """(name, kind, unit) of the Real inputs and outputs of ``unit``: its SSP connectors."""
+    return [(v.name, v.causality, v.unit) for v in unit.variables
+            if v.causality in ("input", "output") and v.type == "Real"]
 
 
 def _value(v: bool | int | float | str) -> str:
@@ -47,50 +48,47 @@ def _value(v: bool | int | float | str) -> str:
     return f"<ssv:String value={quoteattr(str(v))}/>"
 
 
+#: OMSimulator imports an SSP only with its system annotation (it types the system from it)
+_OMS = "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"
+#: libcosim (and the OSP tools) read the fixed step from this annotation of the DefaultExperiment
+_OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+
+
+def _units(used: set[str]) -> list[str]:
+    lines = ["  <ssd:Units>"]
+    for name in sorted(used):
+        base = " ".join(f'{k}="{e}"' for k, e in interface.UNIT_DEFINITIONS[name].base)
+        lines.append(f'    <ssc:Unit name={quoteattr(name)}><ssc:BaseUnit {base}/></ssc:Unit>')
+    lines.append("  </ssd:Units>")
+    return lines
+
+
 def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") -> str:
     """The SystemStructure.ssd text for ``preset`` (referred to by name or path ``preset_ref``,
-    changed by the FMUs' ``overrides``): one pantograph instance per pantograph of its train."""
-    sim, train = preset.simulation, preset.train
-    count = train.pantographs
-    cat = CatenarySlave(preset)
-    forces = cat.initialize(positions=preset.start_positions(), speed=sim.speed, heads=preset_static_heads(preset))
-    wires = cat.outputs()
-    cat_par, pan_pars = fmu_parameters(preset, preset_ref, overrides=overrides)
-    vehicle: dict[str, bool | int | float | str] = {"start_position": float(sim.start_position),
-                                                    "speed": float(sim.speed)}
-    if count > 1:
-        vehicle["pantographs"] = count
-        vehicle.update({f"offset_{k + 1}": float(d) for k, d in enumerate(preset.offsets) if k})
-    if train.roof_motion is not None:
-        vehicle["roof_motion"] = roof_motion_text(train.roof_motion)     # carried inside the SSP
-    catenary = {**cat_par, "speed": float(sim.speed)}
-    for k, (x0, force) in enumerate(zip(preset.start_positions(), forces, strict=True)):
-        catenary[port_name("position", k)] = float(x0)
-        catenary[port_name("contact_force", k)] = float(force)
-    params: dict[str, dict[str, bool | int | float | str]] = {"vehicle": vehicle, "catenary": catenary}
-    base0 = Vehicle.of(preset)
-    for k, (par, wire) in enumerate(zip(pan_pars, wires, strict=True)):
-        base = base0.base(0.0, k)
-        params[instance_name("pantograph", k)] = {
-            **par, "speed": float(sim.speed), "use_start_wire_height": True,
-            "start_wire_height": wire.wire_height, "wire_height": wire.wire_height, "wire_velocity": 0.0,
-            "predicted_height": wire.predicted_height, "wire_compliance": wire.wire_compliance,
-            "base_displacement": base.base_displacement, "base_velocity": base.base_velocity}
+    changed by the FMUs' ``overrides``): one pantograph instance per pantograph of its train, the
+    case FMUs' start values as parameter bindings, units on the connectors, and the fixed step
+    in the annotations of OMSimulator and of libcosim."""
+    count = preset.train.pantographs
+    h = repr(float(preset.simulation.time_step))
+    params = case_parameters(preset_ref, preset, overrides=overrides)
     components = {"catenary": "catenary", "vehicle": "vehicle"} | {
         instance_name("pantograph", k): "pantograph" for k in range(count)}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              '<ssd:SystemStructureDescription xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
              'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
              'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
-             'version="1.0" name="pantocat">',
+             f'xmlns:oms="{_OMS}" xmlns:osp="{_OSP}" version="1.0" name="pantocat">',
              '  <ssd:System name="pantocat">', '    <ssd:Elements>']
+    used: set[str] = set()
     for comp, unit in components.items():
         fmu = SOURCES[unit]
         lines.append(f'      <ssd:Component name="{comp}" source="resources/{fmu}.fmu" '
                      'type="application/x-fmu-sharedlibrary">')
         lines.append("        <ssd:Connectors>")
-        for name, kind in connectors(UNITS[unit]):
-            lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real/></ssd:Connector>')
+        for name, kind, unit_name in connectors(UNITS[unit]):
+            used.add(unit_name)
+            lines.append(f'          <ssd:Connector name="{name}" kind="{kind}"><ssc:Real unit={quoteattr(unit_name)}/>'
+                         "</ssd:Connector>")
         lines.append("        </ssd:Connectors>")
         lines.append("        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>")
         lines.append(f'          <ssv:ParameterSet version="1.0" name="{PARAMETER_SET}"><ssv:Parameters>')
@@ -105,25 +103,40 @@ def system_structure(preset_ref: str, preset: Preset, *, overrides: str = "") ->
         lines.append(f'      <ssd:Connection startElement="{a}" startConnector="{av}" '
                      f'endElement="{b}" endConnector="{bv}"/>')
     lines.append("    </ssd:Connections>")
+    lines += ['    <ssd:Annotations><ssc:Annotation type="org.openmodelica"><oms:Annotations>',
+              f'      <oms:SimulationInformation><oms:FixedStepMaster description="oms-ma" stepSize="{h}" '
+              'absoluteTolerance="1e-4" relativeTolerance="1e-4"/></oms:SimulationInformation>',
+              "    </oms:Annotations></ssc:Annotation></ssd:Annotations>"]
     lines.append("  </ssd:System>")
-    lines.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{preset.duration!r}"/>')
+    lines += _units(used)
+    lines += [f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{preset.duration!r}">',
+              '    <ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">',
+              f'      <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{h}"/></osp:Algorithm>',
+              "    </ssc:Annotation></ssd:Annotations>",
+              "  </ssd:DefaultExperiment>"]
     lines.append("</ssd:SystemStructureDescription>")
     return "\n".join(lines) + "\n"
 
 
 def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEFAULT_BUILD_DIR, *,
                overrides: str = "") -> Path:
-    """Write ``out`` (.ssp): SystemStructure.ssd plus resources/*.fmu."""
+    """Write ``out`` (.ssp): SystemStructure.ssd plus the case FMUs as resources/*.fmu."""
     out = Path(out)
     check_ssp_out(out)
-    fmus = build_fmus(build_dir)
+    generic = build_fmus(build_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
+    params = case_parameters(preset_ref, preset, overrides=overrides)
+    experiment = experiment_of(preset)
     try:
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        with tempfile.TemporaryDirectory(dir=out.parent, prefix=f".{out.name}.") as work, \
+                zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("SystemStructure.ssd", system_structure(preset_ref, preset, overrides=overrides))
-            for fmu in SOURCES.values():
-                z.write(fmus[fmu], f"resources/{fmu}.fmu")
+            for unit, fmu in SOURCES.items():
+                starts = {k: v for k, v in params[unit].items()
+                          if k in UNITS[unit].names("parameter") + UNITS[unit].names("input")}
+                case = write_case_fmu(generic[fmu], Path(work) / f"{fmu}.fmu", starts, experiment)
+                z.write(case, f"resources/{fmu}.fmu")
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)
@@ -148,18 +161,11 @@ def check_ssp_out(out: Path) -> None:
 
 def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:
     """Export ``preset`` (given on the command line as ``preset_arg``, then changed) to ``out``. The
-    SSP carries the preset itself, so that it can be moved: a shipped preset's name and the FMUs'
-    ``overrides`` that turn it into ``preset``, or, for a preset that no overrides can express (a
-    value unset that the shipped one sets), the preset's whole TOML text as the FMUs' ``preset``
-    parameter; a measured irregularity profile and a roof motion travel as their CSV text. Returns
-    the SSP path and how the preset is carried."""
-    from models.presets import available_presets, load_preset
+    SSP carries the preset itself, so that it can be moved (:func:`master.case_fmus.carried_preset`:
+    a shipped preset's name and the overrides that turn it into ``preset``, or the preset's whole
+    TOML text; a measured irregularity profile and a roof motion travel as their CSV text), in its
+    case FMUs and in its parameter bindings. Returns the SSP path and how the preset is carried."""
     check_ssp_out(Path(out))
-    profile = preset.catenary.line.irregularity.profile
-    if profile is not None and "\n" not in profile:          # a measured profile travels as its CSV text
-        preset = preset.replace(**{"catenary.line.irregularity.profile": profile_text(profile)})
-    base_name = preset_arg if preset_arg in available_presets() else "seed-350"
-    overrides = preset.overrides_from(load_preset(base_name))
-    if overrides is not None and load_preset(base_name).with_overrides(overrides) == preset:
-        return export_ssp(base_name, preset, out, build_dir, overrides=overrides), base_name
-    return export_ssp(preset.to_toml(), preset, out, build_dir), "as TOML text"
+    preset, ref, overrides = carried_preset(preset, preset_arg)
+    how = ref if ref in available_presets() else "as TOML text"
+    return export_ssp(ref, preset, out, build_dir, overrides=overrides), how

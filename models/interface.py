@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, NamedTuple, get_type_hints
 
 Causality = Literal["parameter", "input", "output"]
-VariableType = Literal["Real", "Integer", "Boolean", "String"]
+VariableType = Literal["Real", "Integer", "Boolean", "String", "Enumeration"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,12 @@ class VehicleOutputs(NamedTuple):
 
 @dataclass(frozen=True)
 class Variable:
-    """One FMU variable: name, causality, type, unit, meaning and start value."""
+    """One FMU variable: name, causality, type, unit, meaning and start value.
+
+    display_unit: the unit a tool shows it in (one of the unit's :data:`UNIT_DEFINITIONS` display
+    units); declared_type: the enumeration of an ``Enumeration`` (:data:`ENUMERATIONS`);
+    preset_path: for a *typed case parameter*, the dotted preset parameter it sets (its start
+    value 0, or the enumeration's first item, keeps the preset's own value)."""
 
     name: str
     causality: Causality
@@ -107,6 +112,9 @@ class Variable:
     unit: str
     description: str
     start: float | int | bool | str = 0.0
+    display_unit: str = ""
+    declared_type: str = ""
+    preset_path: str = ""
 
 
 @dataclass(frozen=True)
@@ -131,6 +139,36 @@ class Unit:
         raise KeyError(f"{self.model_identifier} has no variable {name!r}")
 
 
+@dataclass(frozen=True)
+class UnitDefinition:
+    """A unit of the FMUs' variables: its exponents of the SI base units and the display units a
+    tool may offer (``display = factor · value``)."""
+
+    name: str
+    base: tuple[tuple[str, int], ...]
+    display: tuple[tuple[str, float], ...] = ()
+
+
+#: every unit the FMUs' Real variables have (written as the modelDescription's UnitDefinitions)
+UNIT_DEFINITIONS: dict[str, UnitDefinition] = {u.name: u for u in (
+    UnitDefinition("m", (("m", 1),), (("mm", 1000.0),)),
+    UnitDefinition("m/s", (("m", 1), ("s", -1)), (("km/h", 3.6),)),
+    UnitDefinition("N", (("kg", 1), ("m", 1), ("s", -2)), (("kN", 0.001),)),
+    UnitDefinition("m/N", (("kg", -1), ("s", 2)), (("mm/N", 1000.0),)),
+    UnitDefinition("N/m", (("kg", 1), ("s", -2)), (("kN/m", 0.001),)),
+    UnitDefinition("s", (("s", 1),)),
+)}
+
+#: the dropper models (:data:`models.catenary.droppers.DROPPER_MODELS`, in that order)
+DROPPER_MODEL_NAMES = ("rod", "beam", "spring")
+#: the enumerations of Enumeration variables: item names, valued 0, 1, ... (item 0: the preset's)
+ENUMERATIONS: dict[str, tuple[tuple[str, str], ...]] = {
+    "DropperModel": (("preset", "the preset's `simulation.dropper_model`"),
+                     ("rod", "rod elements (tension only)"), ("beam", "Euler beam elements (tension only)"),
+                     ("spring", "bilinear springs")),
+}
+
+
 def record_names(record: type) -> list[str]:
     """The field names of an exchange record, in order (the FMU variable names)."""
     return list(record._fields)  # type: ignore[attr-defined]
@@ -143,14 +181,41 @@ def signals(record: type) -> dict[str, Signal]:
 
 
 def _from_record(record: type, causality: Causality) -> tuple[Variable, ...]:
-    return tuple(Variable(name, causality, "Real", sig.unit, sig.description) for name, sig in signals(record).items())
+    return tuple(Variable(name, causality, "Real", sig.unit, sig.description,
+                          display_unit="km/h" if name == "speed" else "")
+                 for name, sig in signals(record).items())
 
 
 def _parameter(name: str, type_: VariableType, unit: str, description: str,
-               start: float | int | bool | str) -> Variable:
-    return Variable(name, "parameter", type_, unit, description, start)
+               start: float | int | bool | str, **extra: str) -> Variable:
+    return Variable(name, "parameter", type_, unit, description, start, **extra)
 
 
+def _typed(name: str, type_: VariableType, unit: str, description: str, path: str, *,
+           display_unit: str = "", declared_type: str = "") -> Variable:
+    """A typed case parameter setting the preset's ``path`` (0: the preset's own value)."""
+    keep = "`preset`: the preset's" if declared_type else "0: the preset's"
+    return Variable(name, "parameter", type_, unit, f"{description} (`{path}`; {keep})",
+                    0 if type_ in ("Integer", "Enumeration") else 0.0,
+                    display_unit=display_unit, declared_type=declared_type, preset_path=path)
+
+
+#: the typed case parameters a tool user changes in a block dialog, applied after ``preset`` and
+#: ``overrides`` and validated like an override (the catenary's; the pantograph has its uplift)
+_CASE = (
+    _typed("dropper_model", "Enumeration", "", "dropper model", "simulation.dropper_model",
+           declared_type="DropperModel"),
+    _typed("contact_wire_tension", "Real", "N", "contact wire tension", "catenary.contact_wire.tension",
+           display_unit="kN"),
+    _typed("messenger_wire_tension", "Real", "N", "messenger wire tension", "catenary.messenger_wire.tension",
+           display_unit="kN"),
+    _typed("spacing", "Real", "m", "distance between consecutive pantographs", "train.spacing"),
+)
+_STATIC_UPLIFT = "static uplift force of the pantograph"
+
+
+#: the file of a case FMU's resources holding its parameters' start values (name -> value, JSON)
+CASE_FILE = "case.json"
 #: droppers of the monitored span given as outputs (0 beyond the span's count)
 N_MONITORED = 9
 #: contact ports of the catenary FMU, one per pantograph (FMI 2.0 has no arrays): port 1 has the
@@ -201,12 +266,16 @@ CATENARY = Unit("catenary", "PantocatCatenary",
                "the leading pantograph starts at its `simulation.start_position`, the others its `train` "
                "offsets behind it, from where the `position` inputs must follow on", "seed-350"),
     _parameter("overrides", "String", "–", _overrides('simulation.dropper_model = "beam"'), ""),
+    *_CASE,
+    _typed("static_uplift", "Real", "N", f"{_STATIC_UPLIFT}s, for the static start from the preset's heads",
+           "pantograph.static_uplift"),
     _parameter("pantographs", "Integer", "–",
                f"contact ports used, 1–{CONTACT_PORTS}, one per pantograph, spaced by the preset's "
                "`train.spacing` (0: the preset's `train.pantographs`)", 0),
     _parameter("static_start", "Boolean", "–",
                "start in static equilibrium pressed by the pantograph heads described by the next three "
-               "parameters of each port (else unloaded)", False),
+               "parameters of each port (all three 0: the preset's pantograph at the `speed` input; else "
+               "unloaded)", False),
     *_ported(_HEAD),
     _parameter("monitor_span", "Integer", "–", "span whose droppers are output (1-based)", 3),
     _parameter("results_folder", "String", "–",
@@ -231,6 +300,7 @@ PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
     _parameter("index", "Integer", "–",
                "which pantograph of the preset's train this is (1: the leading one, its `[pantograph]` table; "
                "k > 1: its `train.trailing` table, or `[pantograph]` when the train has none)", 1),
+    _typed("static_uplift", "Real", "N", f"{_STATIC_UPLIFT}, of this pantograph's table", "pantograph.static_uplift"),
     _parameter("use_start_wire_height", "Boolean", "–",
                "start against `start_wire_height` (else against the `wire_height` input)", False),
     _parameter("start_wire_height", "Real", "m", "wire height to start against", 0.0),
@@ -241,7 +311,7 @@ PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
 VEHICLE = Unit("vehicle", "PantocatVehicle",
                "Constant-speed vehicle: each pantograph's position along the line and the car-roof motion under it", (
     _parameter("start_position", "Real", "m", "leading pantograph's position at time 0", 0.0),
-    _parameter("speed", "Real", "m/s", "constant speed", 0.0),
+    _parameter("speed", "Real", "m/s", "constant speed", 0.0, display_unit="km/h"),
     _parameter("pantographs", "Integer", "–", f"pantographs, 1–{CONTACT_PORTS}", 1),
     *(_parameter(f"offset_{k + 1}", "Real", "m", f"pantograph {k + 1}'s distance behind the leading one", 0.0)
       for k in range(1, CONTACT_PORTS)),

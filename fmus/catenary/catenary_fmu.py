@@ -73,12 +73,22 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             return float("nan")
         return float(forces[i]) if i < forces.size else 0.0
 
-    def _heads(self, count):
+    def _heads(self, preset):
+        """Each port's head: its three parameters, or the preset's pantograph (at the ``speed``
+        input, with the ``static_uplift`` parameter) where all three are 0."""
+        from models.coupling.case import preset_static_heads, with_static_uplift
         from models.coupling.start import StaticHead
         from models.params import ParameterError
         heads = []
-        for port in range(count):
+        own = None
+        for port in range(preset.train.pantographs):
             values = [getattr(self, port_name(name, port)) for name in HEAD_PARAMETERS]
+            if all(v == 0 for v in values):
+                if own is None:
+                    speed = self.speed * 3.6 if self.speed > 0 else None
+                    own = preset_static_heads(with_static_uplift(preset, CATENARY, self.static_uplift), speed)
+                heads.append(own[port])
+                continue
             try:
                 heads.append(StaticHead(*values))
             except ParameterError as err:
@@ -88,17 +98,19 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
         try:
+            from models.coupling.case import apply_typed, typed_parameters
             from models.coupling.slaves import CatenarySlave
             from models.interface import CatenaryInputs
             from models.presets import load_preset
             preset = load_preset(self.preset).with_overrides(self.overrides)
+            preset = apply_typed(preset, CATENARY, {v.name: getattr(self, v.name) for v in typed_parameters(CATENARY)})
             count = int(self.pantographs)
             if not 0 <= count <= CONTACT_PORTS:
                 raise ValueError(f"pantographs = {count}: must lie in [0, {CONTACT_PORTS}] (0: the preset's)")
             if count and count != preset.train.pantographs:
                 preset = preset.replace(**{"train.pantographs": count})
             self._count = preset.train.pantographs
-            heads = self._heads(self._count) if self.static_start else None
+            heads = self._heads(preset) if self.static_start else None
             with warnings.catch_warnings(record=True) as caught:   # e.g. the numpy step instead of the compiled one
                 warnings.simplefilter("always")
                 self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
@@ -117,10 +129,15 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         wrong = self._check_step(current_time, step_size)
         if wrong:
             return self._refuse(f"refusing to step: {wrong}")
+        steps = self._whole_steps(current_time, step_size)
+        if steps is None:
+            return int(self.error_status)
+        if steps == 0:                # the round-off of a host's accumulated time: nothing to do
+            return True
         try:
             ports = [self._inputs(getattr(self, port_name("position", port)), self.speed,
                                   getattr(self, port_name("contact_force", port))) for port in range(self._count)]
-            self._slave.do_step(step_size, ports)
+            self._slave.do_step(steps * self._slave.dt, ports)
             return True
         except Exception as err:
             return self._refuse(f"catenary step at t = {current_time} s refused: {err}")

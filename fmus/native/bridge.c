@@ -386,13 +386,19 @@ static PyObject *call_method(Instance *c, const char *method, PyObject *args) {
     return result;
 }
 
-/* A call's status: an exception is fmi2Error, so is a False result (fmi2Discard for doStep) and
- * an error the slave logged during the call. */
+/* A call's status: an exception is fmi2Error, so is a False result (fmi2Discard for doStep), a
+ * status the method returned as a number, and an error the slave logged during the call. */
 static fmi2Status outcome(Instance *c, PyObject *result, fmi2Status on_false) {
     fmi2Status logged = drain_log(c);
     fmi2Status status = fmi2OK;
     if (result == NULL) status = fmi2Error;
     else if (result == Py_False) status = on_false;
+    else if (PyLong_Check(result) && !PyBool_Check(result)) {
+        /* a status returned as a number (fmi2Error for a step that can never succeed) */
+        long value = PyLong_AsLong(result);
+        PyErr_Clear();
+        status = value >= fmi2OK && value <= fmi2Error ? (fmi2Status)value : fmi2Error;
+    }
     Py_XDECREF(result);
     if (logged > status && !(status == fmi2Discard && logged == fmi2Error)) status = logged;
     if (status == fmi2Fatal) status = fmi2Error; /* the instance is still whole */

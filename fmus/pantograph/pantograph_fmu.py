@@ -48,6 +48,7 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
             if record_names(PantographInputs) != PANTOGRAPH.names("input"):
                 raise RuntimeError("the inputs of the pantograph FMU and of its slave differ")
             self._record = PantographInputs
+            from models.coupling.case import with_static_uplift
             from models.presets import load_preset
             preset = load_preset(self.preset).with_overrides(self.overrides)
             sim = preset.simulation
@@ -55,6 +56,7 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
             if not 1 <= index <= preset.train.pantographs:
                 raise ValueError(f"index = {index}: the preset's train has {preset.train.pantographs} "
                                  "pantographs (set train.pantographs)")
+            preset = with_static_uplift(preset, PANTOGRAPH, self.static_uplift, index)
             self._slave = PantographSlave(preset.pantographs[index - 1], time_step=sim.time_step,
                                           rho_inf=sim.rho_inf)
             wire = self.start_wire_height if self.use_start_wire_height else self.wire_height
@@ -70,8 +72,13 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
         wrong = self._check_step(current_time, step_size)
         if wrong:
             return self._refuse(f"refusing to step: {wrong}")
+        steps = self._whole_steps(current_time, step_size)
+        if steps is None:
+            return int(self.error_status)
+        if steps == 0:                # the round-off of a host's accumulated time: nothing to do
+            return True
         try:
-            self._slave.do_step(step_size, self._inputs())
+            self._slave.do_step(steps * self._slave.dt, self._inputs())
             self._copy_outputs()
             return True
         except Exception as err:

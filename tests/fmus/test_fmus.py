@@ -208,8 +208,8 @@ def test_bad_parameter_is_refused(fmus, tmp_path):
         assert "catenary.contact_wire.tensoin" in str(err.value) and "unknown parameter" in str(err.value)
     with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
         with pytest.raises(FmuError) as err:
-            fmu.setup({"static_start": True}, {"position": 0.0, "speed": 0.0})
-        assert "contact_stiffness" in str(err.value)
+            fmu.setup({"static_start": True, "head_free_height": 0.2}, {"position": 0.0, "speed": 0.0})
+        assert "contact_stiffness" in str(err.value)       # a head given in part (all three 0: the preset's)
 
 
 FATAL_SLAVE = '''

@@ -31,13 +31,16 @@ Value = bool | int | float | str
 
 def carried_preset(preset: Preset, preset_arg: str) -> tuple[Preset, str, str]:
     """How ``preset`` (given as ``preset_arg``, then changed) travels inside FMUs and SSPs:
-    (the preset with a measured irregularity profile as its CSV text, the FMUs' ``preset``,
+    (the preset with a measured irregularity profile and a roof motion as their CSV text, the FMUs' ``preset``,
     their ``overrides``): a shipped preset's name and the overrides that turn it into ``preset``,
     or its whole TOML text where no overrides can say it (a value unset that the shipped one sets)."""
     from models.presets import available_presets, load_preset
     profile = preset.catenary.line.irregularity.profile
     if profile is not None and "\n" not in profile:          # a measured profile travels as its CSV text
         preset = preset.replace(**{"catenary.line.irregularity.profile": profile_text(profile)})
+    roof = preset.train.roof_motion
+    if roof is not None and "\n" not in roof:                # so does a recorded roof motion
+        preset = preset.replace(**{"train.roof_motion": roof_motion_text(roof)})
     base_name = preset_arg if preset_arg in available_presets() else "seed-350"
     overrides = preset.overrides_from(load_preset(base_name))
     if overrides is not None and load_preset(base_name).with_overrides(overrides) == preset:

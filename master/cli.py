@@ -181,6 +181,14 @@ def build_parser() -> argparse.ArgumentParser:
     ssp = sub.add_parser("export-ssp", help="write an SSP 1.0 file with the three FMUs, connected and parametrized")
     _add_case_options(ssp)
     ssp.add_argument("--out", type=Path, default=Path("pantocat.ssp"), help="SSP file (default: pantocat.ssp)")
+    cont = sub.add_parser("export-container", help="write one container FMU of the coupled system (the case FMUs "
+                                                   "connected inside it), for FMI tools without SSP")
+    _add_case_options(cont)
+    cont.add_argument("--parallel", action="store_true",
+                      help="step the FMUs in parallel from the exchange's start values (Jacobi, forces held; "
+                           "default: in sequence, pantographs then catenary, the Gauss-Seidel of run)")
+    cont.add_argument("--out", type=Path, default=Path("pantocat-container.fmu"),
+                      help="container FMU (default: pantocat-container.fmu)")
     sw = sub.add_parser("sweep", help="run the cross product of parameter lists on Dask, one results folder "
                                       "per case and a summary table")
     sw.add_argument("--preset", nargs="+", action="extend", metavar="PRESET",
@@ -333,6 +341,16 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export_container(args: argparse.Namespace) -> int:
+    from master.container import check_container_out, export_container
+    check_container_out(args.out)
+    preset = _resolve_preset(args)
+    path = export_container(preset, args.preset, args.out, parallel=args.parallel)
+    ordering = "parallel: Jacobi, forces held" if args.parallel else "sequential: the Gauss-Seidel of run"
+    print(f"{path} ({ordering}; step {preset.simulation.time_step:g} s, stop time {preset.duration:g} s)")
+    return 0
+
+
 def _check_cluster_options(args: argparse.Namespace) -> None:
     """The options of :func:`_add_cluster_options`."""
     if args.workers is not None and args.workers < 1:
@@ -458,7 +476,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None else argv))
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
-                    "export-ssp": cmd_export_ssp, "validate": cmd_validate, "report": cmd_report,
+                    "export-ssp": cmd_export_ssp, "export-container": cmd_export_container,
+                    "validate": cmd_validate, "report": cmd_report,
                     "compare": cmd_compare, "sweep": cmd_sweep, "study": cmd_study}
         return commands[args.command](args)
     except RUN_FAILURES as err:     # an FMU refused a step or failed, a study failed: one line, status 1

@@ -16,7 +16,7 @@ from models.catenary.reference import newton_piecewise
 from models.coupling.monolithic import MonolithicSolver
 from models.interface import BaseMotion, CatenaryInputs, PantographInputs
 from models.pantograph.model import PantographModel
-from tests.helpers import ROOT, short_line
+from tests.helpers import CASE, ROOT, short_line
 
 pytestmark = pytest.mark.fmu
 
@@ -468,3 +468,46 @@ def test_the_catenary_fmu_without_numba_logs_it_and_steps(fmus, tmp_path):
     assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in proc.stdout.splitlines())
     warned = [line for line in proc.stdout.splitlines() if line.startswith("message") and "numpy step" in line]
     assert warned and "[1]" in warned[0], proc.stdout[-2000:]
+
+
+def _master_run(fmus, preset, catenary: dict, pantograph: dict):
+    """The contact force of a Gauss–Seidel run through the FMUs with these parameters."""
+    sim = preset.simulation
+    with FmuInstance(fmus["PantocatCatenary"], "c") as c, FmuInstance(fmus["PantocatPantograph"], "p") as p:
+        res = cosimulate(FmuCatenary(c, catenary), [FmuPantograph(p, pantograph)],
+                         Vehicle(sim.start_position, sim.speed), duration=preset.duration,
+                         options=CouplingOptions().for_time_step(sim.time_step))
+    return res.contact_force
+
+
+def test_typed_case_parameters_change_the_case_like_overrides(fmus, tmp_path):
+    """The dropper model (an enumeration), the tensions and the static uplift as typed FMU
+    parameters give the run of the same change made by overrides; the catenary's static start
+    from the preset's heads (head parameters 0) is the one the master computes."""
+    base = short_line(**{**CASE, "simulation.duration": 0.2})
+    path = _preset_file(tmp_path, base)
+    changed = base.replace(**{"simulation.dropper_model": "beam", "catenary.contact_wire.tension": 22000.0,
+                              "catenary.messenger_wire.tension": 15000.0, "pantograph.static_uplift": 180.0})
+    cat_par, pan_par = fmu_parameters(changed, str(path), overrides=changed.overrides_from(base))
+    by_overrides = _master_run(fmus, changed, cat_par, pan_par[0])
+    typed_cat = {"preset": str(path), "static_start": True, "dropper_model": 2, "contact_wire_tension": 22000.0,
+                 "messenger_wire_tension": 15000.0, "static_uplift": 180.0}       # heads from the preset
+    by_typed = _master_run(fmus, changed, typed_cat, {"preset": str(path), "static_uplift": 180.0})
+    assert np.abs(by_typed - by_overrides).max() < 1e-9 * by_overrides.max()
+    base_cat, base_pan = fmu_parameters(base, str(path))
+    assert np.abs(by_typed - _master_run(fmus, base, base_cat, base_pan[0])).max() > 1.0    # a change it is
+
+
+def test_bad_typed_parameters_are_refused_naming_them(fmus):
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"contact_wire_tension": -5.0}, {"position": 0.0, "speed": 0.0})
+        assert "contact_wire_tension (catenary.contact_wire.tension) = -5.0" in str(err.value)
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"dropper_model": 7}, {"position": 0.0, "speed": 0.0})
+        assert "dropper_model = 7: choose from 0 (preset), 1 (rod), 2 (beam), 3 (spring)" in str(err.value)
+    with FmuInstance(fmus["PantocatPantograph"], "pan") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"static_uplift": -1.0}, {"wire_height": 0.0})
+        assert "static_uplift" in str(err.value)

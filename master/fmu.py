@@ -24,18 +24,21 @@ from xml.etree import ElementTree
 
 from master.errors import FmiStatus, FmuError
 from master.files import private_temp_dir
+from master.locations import ROOT, default_build_dir
 from master.native import NATIVE_SOURCES, NativeBinaries, NativeBuildError, compile_binaries, native_wanted
 
 _log = logging.getLogger(__name__)
 
 __all__ = ["FmuError", "FmuInstance", "build_fmus", "fmus_up_to_date", "DEFAULT_BUILD_DIR"]
 
-ROOT = Path(__file__).resolve().parents[1]
+# the FMU wrappers are installed with the packages (pyproject.toml), so ROOT holds them in a
+# checkout and in an installed package alike (master.locations)
 FMU_SOURCES = {"PantocatCatenary": ROOT / "fmus" / "catenary" / "catenary_fmu.py",
                "PantocatPantograph": ROOT / "fmus" / "pantograph" / "pantograph_fmu.py",
                "PantocatVehicle": ROOT / "fmus" / "vehicle" / "vehicle_fmu.py"}
 FMU_COMMON = ROOT / "fmus" / "fmu_common.py"    # bundled with every FMU
-DEFAULT_BUILD_DIR = ROOT / "build" / "fmus"
+#: build/fmus in a checkout, a per-user cache folder for an installed package (never site-packages)
+DEFAULT_BUILD_DIR = default_build_dir()
 
 
 def _sources() -> list[Path]:

@@ -20,10 +20,12 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
+from master.locations import ROOT
+
 __all__ = ["NATIVE_SOURCES", "NativeBinaries", "NativeBuildError", "compile_binaries", "native_wanted",
            "PLATFORM"]
 
-NATIVE_DIR = Path(__file__).resolve().parents[1] / "fmus" / "native"
+NATIVE_DIR = ROOT / "fmus" / "native"
 NATIVE_SOURCES = (NATIVE_DIR / "loader.c", NATIVE_DIR / "bridge.c")
 PLATFORM = "linux64"
 #: set to ``stock`` to build the FMUs with pythonfmu's own binary

@@ -15,6 +15,8 @@ from master import console
 from master.errors import RUN_FAILURES, USER_MISTAKES, UsageError
 
 EXIT_USAGE = 2
+BUILD_DIR_HELP = ("where the FMUs are built (default: build/fmus in a checkout, a per-user cache folder for an "
+                  "installed package)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -55,7 +57,7 @@ def _add_cluster_options(parser: argparse.ArgumentParser) -> None:
                                                     "(default: one per core)")
     parser.add_argument("--scheduler", metavar="ADDRESS", help="use the existing Dask cluster at ADDRESS "
                                                                "(e.g. tcp://10.0.0.5:8786) instead")
-    parser.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
+    parser.add_argument("--build-dir", type=Path, help=BUILD_DIR_HELP)
 
 
 def _split_list(text: str) -> list[str]:
@@ -155,7 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "container compute) instead of extrapolating it from the last two exchanges")
     run.add_argument("--iterations", type=int, default=0,
                      help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
-    run.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
+    run.add_argument("--build-dir", type=Path, help=BUILD_DIR_HELP)
     run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
     run.add_argument("--section", type=_section, metavar="START:END",
                      help="analysis section in m (default: the line without two spans at each end, "
@@ -168,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--monolithic", action="store_true", help="use the monolithic solver instead of the FMUs")
     val.add_argument("--out", type=Path, default=Path("results") / "en50318",
                      help="output folder (default: results/en50318)")
-    val.add_argument("--build-dir", type=Path, help="where the FMUs are built (default: build/fmus)")
+    val.add_argument("--build-dir", type=Path, help=BUILD_DIR_HELP)
     rep = sub.add_parser("report", help="write an HTML report with figures for a results folder, or for a sweep")
     rep.add_argument("folder", type=Path, help="results folder written by run, or a sweep's folder")
     rep.add_argument("--span", type=int, default=3, help="span whose dropper forces are plotted (default: 3)")
@@ -235,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
     build = sub.add_parser("build-fmus", help="build the catenary, pantograph and vehicle FMUs; with any case "
                                               "option, the case FMUs of that case")
     _add_case_options(build, preset_default=None)
-    build.add_argument("--out", type=Path, help="build folder (default: build/fmus; case FMUs: "
+    build.add_argument("--out", type=Path, help="build folder (default: build/fmus in a checkout, a per-user cache "
+                                                "folder for an installed package; case FMUs: "
                                                 "build/case-fmus/<preset>-<dropper>-<speed>)")
     build.add_argument("--force", action="store_true", help="rebuild the generic FMUs even when up to date")
     return parser

@@ -98,7 +98,9 @@ def format_summary(summary: dict[str, Any], out: Path) -> str:
                   f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
                   f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
                   f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
-                  f"uplift at support, max {1000 * summary['uplift_at_support_max']:.1f} mm"]
+                  "uplift at support, max " + (f"{1000 * summary['uplift_at_support_max']:.1f} mm"
+                                               if summary["uplift_at_support_max"] is not None
+                                               else "– (no support in the analysis section)")]
     else:
         width = 14
 

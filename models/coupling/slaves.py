@@ -178,9 +178,10 @@ class CatenarySlave:
             self._check_position(i, position)
             if abs(position - self.positions[i]) > POSITION_TOLERANCE:
                 raise SlaveError(f"{port_name('position', i)} = {position!r} m: the catenary has it at "
-                                 f"{self.positions[i]!r} m (the pantographs start at the preset's "
+                                 f"{self.positions[i]!r} m after its last step at the speed input "
+                                 f"{self.speed!r} m/s (the pantographs start at the preset's "
                                  "simulation.start_position less their train offsets; the position inputs must "
-                                 "follow on from there)")
+                                 "follow on from there at the speed input)")
             self._check_position(i, on_line(position + speed * step, length))
             starts.append(float(position))
             forces.append(float(force))

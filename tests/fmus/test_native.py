@@ -17,6 +17,7 @@ from master.cosim import fmu_parameters
 from master.fmu import build_fmus
 from master.native import native_wanted
 from tests.helpers import ROOT, short_line
+from tests.hosts import fmusim
 
 pytestmark = [pytest.mark.fmu,
               pytest.mark.skipif(not native_wanted(), reason="the FMUs' own binary is built on Linux x86_64")]
@@ -441,17 +442,10 @@ def test_stock_binary_fallback_is_explicit(tmp_path, monkeypatch):
         assert "binaries/linux64/PantocatPantograph_python.so" not in z.namelist()
 
 
-def _fmusim():
-    path = os.environ.get("FMUSIM") or shutil.which("fmusim")
-    if not path:
-        pytest.skip("fmusim is not built here (docs/reliability.md says how; FMUSIM=path selects it)")
-    return path
-
-
 def test_the_fmus_run_in_fmusim_without_ld_preload(fmus, tmp_path):
     """fmusim (Reference-FMUs v0.0.39), a C importer of others: the pantograph runs at the FMU's
     default step, an unknown preset exits non-zero with the reason shown."""
-    exe = _fmusim()
+    exe = str(fmusim())                  # built by .ci/build-fmusim; fails in CI when missing
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
     out = tmp_path / "pan.csv"
     proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.05", "--output-file", str(out),

@@ -6,6 +6,7 @@ import pytest
 
 from master.cosim import CouplingOptions, Vehicle, cosimulate, fmu_parameters
 from tests.helpers import CASE, run_direct, run_direct_all, short_line
+from tests.hosts import require
 
 pytestmark = pytest.mark.fmu
 
@@ -109,7 +110,7 @@ def test_ssp_runs_in_ecos_like_the_master(tmp_path):
     try:
         from ecospy import EcosSimulation
     except (ImportError, OSError) as err:                          # ecospy needs Debian's libtbb12
-        pytest.skip(f"ecospy cannot be loaded here: {err}")
+        require(f"ecospy cannot be loaded here (it needs Debian's libtbb12): {err}")
     from master.ssp import PARAMETER_SET, export_case
     preset = short_line(**CASE)
     written, _ = export_case(preset, "en50318-2002", tmp_path / "case.ssp", build_dir=tmp_path / "fmus")

@@ -130,7 +130,7 @@ def _unpack(archive: Path, folder: Path) -> None:
                 tar.extractall(work, filter="data")
             else:                                           # Python 3.11 before 3.11.4: checked above
                 tar.extractall(work)
-        tops = [p for p in work.iterdir()]
+        tops = list(work.iterdir())
         if len(tops) != 1 or not tops[0].is_dir():
             raise HostError(f"{archive}: expected one top folder, found {sorted(p.name for p in tops)}")
         (tops[0] / STAMP).write_text(_sha256(archive) + "\n")

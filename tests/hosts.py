@@ -404,19 +404,20 @@ def ssp_system(ssp: Path) -> tuple[str, dict[str, str]]:
 
 def run_omsimulator_ssp(ssp: Path, *, stop_time: float, step: float, out: Path,
                         set_after_instantiate: dict[str, Value] | None = None, timeout: float = TIMEOUT,
-                        env: Mapping[str, str] | None = None) -> np.ndarray:
+                        env: Mapping[str, str] | None = None, apply_strings: bool = True) -> np.ndarray:
     """Run the SSP in OMSimulator (its fixed-step master, step ``step``) to ``stop_time``, and
     return the result (every signal, named ``MODEL.SYSTEM.COMPONENT.VAR``) as a structured array,
     also written to ``out`` as CSV.
 
     OMSimulator 3.0 imports an SSP only when its ``ssd:System`` carries OMSimulator's annotation,
     and does not apply String parameter bindings (it logs an error for each): every inline String
-    binding of the SSD is set after instantiation, then ``set_after_instantiate`` (``COMPONENT.VAR``
-    -> value, the Lua setter by the value's type). Any other error that OMSimulator logs raises
+    binding of the SSD is set after instantiation (unless not ``apply_strings``: the SSP as a user
+    imports it), then ``set_after_instantiate`` (``COMPONENT.VAR`` -> value, the Lua setter by the
+    value's type). Any other error that OMSimulator logs raises
     :class:`HostError`, as does an SSD that fails its SSP schema validation, a failed call, a
     non-zero exit or a run longer than ``timeout``."""
     system, strings = ssp_system(ssp)
-    values: dict[str, Value] = {**strings, **(set_after_instantiate or {})}
+    values: dict[str, Value] = {**(strings if apply_strings else {}), **(set_after_instantiate or {})}
     setup = (f"local model, status = oms_importFile({lua_string(str(Path(ssp).resolve()))})\n"
              "check(status, \"oms_importFile\")")
     return _run_lua(setup, "model", system, stop_time=stop_time, step=step, out=out, values=values,
@@ -426,10 +427,12 @@ def run_omsimulator_ssp(ssp: Path, *, stop_time: float, step: float, out: Path,
 
 def run_omsimulator_fmu(fmu: Path, *, stop_time: float, step: float, out: Path,
                         set_after_instantiate: dict[str, Value] | None = None, timeout: float = TIMEOUT,
-                        env: Mapping[str, str] | None = None) -> np.ndarray:
+                        env: Mapping[str, str] | None = None,
+                        expected_errors: Mapping[str, int] | None = None) -> np.ndarray:
     """Run one co-simulation FMU alone in OMSimulator (as component ``fmu`` of the system
     ``root`` of the model ``model``), like :func:`run_omsimulator_ssp`; the keys of
-    ``set_after_instantiate`` are the FMU's variable names."""
+    ``set_after_instantiate`` are the FMU's variable names; ``expected_errors``: error lines the
+    FMU logs that do not fail the run (text -> how many times)."""
     setup = ("local model = \"model\"\n"
              "check(oms_newModel(model), \"oms_newModel\")\n"
              "check(oms_addSystem(model .. \".root\", oms_system_wc), \"oms_addSystem\")\n"
@@ -437,7 +440,7 @@ def run_omsimulator_fmu(fmu: Path, *, stop_time: float, step: float, out: Path,
              "\"oms_addSubModel\")")
     values = {f"fmu.{name}": value for name, value in (set_after_instantiate or {}).items()}
     return _run_lua(setup, "model", "root", stop_time=stop_time, step=step, out=out, values=values,
-                    expected_errors={}, timeout=timeout, env=env)
+                    expected_errors=expected_errors or {}, timeout=timeout, env=env)
 
 
 def _version(exe: Path) -> tuple[bool, str]:

@@ -171,3 +171,42 @@ def test_a_residual_step_of_round_off_is_accepted(case):
         with pytest.raises(FmuError) as err:
             p.do_step(3 * h, 0.5 * h)
         assert err.value.status == FmiStatus.ERROR and "whole number" in " ".join(err.value.messages)
+
+
+def _container(case, parallel: bool = False):
+    from master.container import export_container
+    path = case["tmp"] / f"container-{parallel}.fmu"
+    if not path.exists():
+        export_container(case["preset"], "en50318-2002", path, parallel=parallel, build_dir=case["build"])
+    return path
+
+
+def test_ssp_runs_in_omsimulator_as_exported(case, tmp_path):
+    """OMSimulator's CLI imports the SSP as exported (its system annotation is there), applies none
+    of its String bindings, steps at the SSP's step with accumulated time: the case FMUs inside
+    carry the case, and the run is the master's Jacobi ordering with the forces held."""
+    from tests.hosts import run_omsimulator_ssp
+    preset = case["preset"]
+    table = run_omsimulator_ssp(case["ssp"], stop_time=preset.duration, step=preset.simulation.time_step,
+                                out=tmp_path / "oms.csv", apply_strings=False)
+    time = table["time"]
+    # OMSimulator accumulates time: its last step is the round-off left to the stop time (1e-13 s),
+    # which the FMUs take as no step; each communication point is the last row of its time
+    last = np.append(np.diff(time) > 1e-6 * preset.simulation.time_step, True)
+    assert last.sum() < len(time) and time[-1] == pytest.approx(preset.duration)
+    assert _close(table["pantocat.pantocat.pantograph.contact_force"][last], case["held"]) < TOLERANCE
+
+
+def test_container_runs_in_omsimulator_and_fmusim_like_the_master(case, tmp_path):
+    """The sequential container FMU alone in OMSimulator and in fmusim (a C host): the master's
+    Gauss–Seidel, no parameter set."""
+    from tests.hosts import run_fmusim, run_omsimulator_fmu
+    preset, fmu = case["preset"], _container(case)
+    h = preset.simulation.time_step
+    # the container logs its solver's set-up with status error (and goes on)
+    oms = run_omsimulator_fmu(fmu, stop_time=preset.duration, step=h, out=tmp_path / "oms.csv",
+                              expected_errors={"Solver configure": 1})
+    last = np.append(np.diff(oms["time"]) > 1e-6 * h, True)            # as above
+    assert _close(oms["model.root.fmu.contact_force"][last], case["gs"]) < TOLERANCE
+    c = run_fmusim(fmu, stop_time=preset.duration, output_interval=h, out=tmp_path / "fmusim.csv")
+    assert _close(c["contact_force"], case["gs"]) < TOLERANCE

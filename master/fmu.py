@@ -75,12 +75,29 @@ def build_fmus(build_dir: Path = DEFAULT_BUILD_DIR, force: bool = False) -> dict
             partial = out[name].with_suffix(".fmu.partial")       # same folder: the rename is atomic
             shutil.copyfile(built, partial)
             os.replace(partial, out[name])
-    # compile the catenary's kernels now, once per machine: the FMUs' copy of them has the same
-    # text and finds them in the same cache (models/catenary/compiled.py), so their first run
-    # does not pay for it
-    from models.catenary import compiled
-    compiled.load(every_kernel=True)
+    _compile_kernels()
     return out
+
+
+def _compile_kernels() -> None:
+    """Compile the catenary's kernels now, once per machine, so that no first run pays for it:
+    for the project's runs (``models``) here, and for the FMUs' copy (:data:`BUNDLED_PACKAGE`,
+    cached apart: models/catenary/compiled.py) in a subprocess that imports it from a staging
+    like the FMUs'."""
+    from models.catenary import compiled
+    if compiled.load(every_kernel=True) is None:
+        return                                  # switched off, or numba fails here (it warned)
+    with tempfile.TemporaryDirectory() as tmp:
+        stage = Path(tmp) / "stage"
+        _stage(stage, FMU_SOURCES["PantocatCatenary"])
+        code = (f"import sys; from {BUNDLED_PACKAGE}.catenary import compiled; "
+                "sys.exit(compiled.load(every_kernel=True) is None)")
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(stage), os.environ.get("PYTHONPATH", "")]))
+        proc = subprocess.run([sys.executable, "-c", code], cwd=tmp, env=env, capture_output=True,
+                              text=True)
+    if proc.returncode != 0:
+        _log.warning("the FMUs' copy of the catenary kernels was not compiled (their first instance will "
+                     "compile them): %s", proc.stderr.strip()[-1000:])
 
 
 #: the name the physics package has inside the FMUs: a host's own package named ``models`` (a

@@ -20,7 +20,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from master.case_fmus import build_case_fmus, carried_preset, case_parameters, experiment_of
-from master.errors import UsageError
+from master.errors import FmuError, UsageError
 from master.files import OutputError, check_writable_parent
 from master.fmu import DEFAULT_BUILD_DIR, UNITS
 from master.model_description import set_case
@@ -100,9 +100,13 @@ def export_container(preset: Preset, preset_arg: str, out: Path, *, parallel: bo
                 node.add_output(f"{source}.fmu", output, port_name(var, k))
         quiet = logging.getLogger("fmu_manipulation_toolbox")
         level = quiet.level
-        quiet.setLevel(logging.ERROR)         # the loop through the pantographs is the coupling itself
+        quiet.setLevel(logging.CRITICAL)      # the loop through the pantographs is the coupling, the speeds
+        # and the unused ports are start values: what it would log is by design (it raises on errors)
         try:
             node.make_fmu(work)
+        except Exception as err:       # noqa: BLE001 - the toolbox's errors are of several kinds
+            raise FmuError(f"fmu-manipulation-toolbox could not build the container: {type(err).__name__}: "
+                           f"{err}") from None
         finally:
             quiet.setLevel(level)
         built = work / out.name

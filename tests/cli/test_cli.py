@@ -82,6 +82,9 @@ def test_cli_run_with_two_pantographs_through_the_fmus(tmp_path):
     (["run", "--pantographs", "6"], "train.pantographs"),
     (["run", "--pantographs", "2", "--spacing", "0"], "train.spacing"),
     (["run", "--pantographs", "2", "--spacing", "700"], "train.spacing"),
+    (["run", "--hold-force"], "--hold-force applies to --coupling jacobi"),
+    (["export-container", "--out", "case.ssp"], "must end in .fmu"),
+    (["build-fmus", "--speed", "-5"], "simulation.speed_kmh"),
 ])
 def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
     proc = _cli(*args, cwd=tmp_path)
@@ -92,3 +95,30 @@ def test_cli_user_mistakes_give_one_line_and_status_2(tmp_path, args, needle):
     assert not (tmp_path / "results").exists()
 
 
+
+
+@pytest.mark.fmu
+def test_cli_jacobi_with_the_force_held_and_case_fmus(tmp_path):
+    """``run --coupling jacobi --hold-force`` gives the ordering of a fixed-step host (the master's
+    Jacobi with the forces held); ``build-fmus`` with case options writes case FMUs whose
+    DefaultExperiment is the case's."""
+    from fmpy import read_model_description
+
+    from tests.helpers import run_direct
+    preset = short_line(**CASE)
+    path = tmp_path / "case.toml"
+    path.write_text(preset.to_toml())
+    out = tmp_path / "held"
+    proc = _cli("run", "--preset", str(path), "--coupling", "jacobi", "--hold-force", "--section", "60:100",
+                "--out", str(out), "--build-dir", str(tmp_path / "fmus"), "--quiet", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    force = np.load(out / "timeseries.npz")["contact_force"]
+    held = run_direct(preset, coupling="jacobi", extrapolate=False)
+    assert np.abs(force - held).max() < 1e-6 * held.max()
+    assert np.abs(force - run_direct(preset, coupling="jacobi")).max() > 1e-3      # not the extrapolated one
+    proc = _cli("build-fmus", "--preset", str(path), "--time-step", "0.001", "--out", str(tmp_path / "case"),
+                cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    md = read_model_description(str(tmp_path / "case" / "PantocatCatenary.fmu"))
+    assert float(md.defaultExperiment.stepSize) == 0.001
+    assert float(md.defaultExperiment.stopTime) == pytest.approx(preset.duration)

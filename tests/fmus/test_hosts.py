@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -210,3 +211,54 @@ def test_container_runs_in_omsimulator_and_fmusim_like_the_master(case, tmp_path
     assert _close(oms["model.root.fmu.contact_force"][last], case["gs"]) < TOLERANCE
     c = run_fmusim(fmu, stop_time=preset.duration, output_interval=h, out=tmp_path / "fmusim.csv")
     assert _close(c["contact_force"], case["gs"]) < TOLERANCE
+
+
+def test_a_container_made_by_the_toolbox_from_the_ssp_runs_the_case(case, tmp_path):
+    """``fmucontainer -container case.ssp:STEP`` (its SSP reader applies no parameter binding) makes
+    a parallel container of the SSP's case FMUs: ``fmpy simulate`` of it gives the catenary's wire
+    height of the master's Jacobi ordering with the forces held."""
+    import shutil
+
+    from master.cosim import CouplingOptions, Vehicle, cosimulate, direct_ports
+    preset = case["preset"]
+    h = preset.simulation.time_step
+    shutil.copyfile(case["ssp"], tmp_path / "case.ssp")
+    tool = shutil.which("fmucontainer", path=str(Path(sys.executable).parent))
+    assert tool, "fmu-manipulation-toolbox's fmucontainer is a dependency"
+    made = subprocess.run([tool, "-container", f"case.ssp:{h!r}"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=600)
+    assert made.returncode == 0 and (tmp_path / "case.fmu").is_file(), made.stdout[-2000:] + made.stderr[-2000:]
+    out = tmp_path / "case.csv"
+    proc = subprocess.run([sys.executable, "-m", "fmpy", "simulate", str(tmp_path / "case.fmu"), "--output-interval",
+                           repr(h), "--output-file", str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    cat, pans = direct_ports(preset)
+    master = cosimulate(cat, pans, Vehicle.of(preset), duration=preset.duration,
+                        options=CouplingOptions(coupling="jacobi", extrapolate=False).for_time_step(h)).wire_height
+    height = rows["pantocatcatenarywire_height"]             # the toolbox's name of the catenary's output
+    assert height.shape == master.shape and master.std() > 1e-3
+    assert np.abs(height - master).max() < 1e-9
+
+
+def test_the_ssd_validates_against_the_ssp_schema_with_its_annotations(case):
+    """The SystemStructure.ssd as exported: valid SSP 1.0 (fmpy's copy of the schema), with
+    OMSimulator's system annotation, libcosim's fixed step and a unit on every connector."""
+    import zipfile
+
+    import fmpy.ssp
+    from lxml import etree
+    schema_dir = Path(fmpy.ssp.__file__).parent / "schema"
+    schema = etree.XMLSchema(etree.parse(str(schema_dir / "SystemStructureDescription.xsd")))
+    ssd = etree.fromstring(zipfile.ZipFile(case["ssp"]).read("SystemStructure.ssd"))
+    assert schema.validate(ssd), schema.error_log
+    h = repr(case["preset"].simulation.time_step)
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+          "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
+          "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+    assert ssd.find("ssd:System/ssd:Annotations//oms:FixedStepMaster", ns).get("stepSize") == h
+    assert ssd.find("ssd:DefaultExperiment//osp:FixedStepAlgorithm", ns).get("baseStepSize") == h
+    reals = ssd.findall(".//ssd:Connector/ssc:Real", ns)
+    units = {u.get("name") for u in ssd.findall("ssd:Units/ssc:Unit", ns)}
+    assert reals and all(r.get("unit") in units for r in reals)

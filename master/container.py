@@ -21,7 +21,7 @@ from xml.etree import ElementTree
 
 from master.case_fmus import build_case_fmus, carried_preset, case_parameters, experiment_of
 from master.errors import FmuError, UsageError
-from master.files import OutputError, check_writable_parent
+from master.files import OutputError, check_archive_out
 from master.fmu import DEFAULT_BUILD_DIR, UNITS
 from master.model_description import set_case
 from models import interface
@@ -38,17 +38,7 @@ def check_container_out(out: Path) -> None:
     out = Path(out)
     if out.suffix != ".fmu":
         raise OutputError("--out", out, "must end in .fmu (the container is an FMU)")
-    if out.is_dir():
-        raise OutputError("--out", out, "is a folder; give the path of the .fmu file to write")
-    if out.exists():
-        try:
-            with zipfile.ZipFile(out) as z:
-                ours = "resources/container.txt" in z.namelist()
-        except (zipfile.BadZipFile, OSError):
-            ours = False
-        if not ours:
-            raise OutputError("--out", out, "exists and is not a container FMU; choose another path")
-    check_writable_parent("--out", out)
+    check_archive_out("--out", out, member="resources/container.txt", kind="container FMU")
 
 
 def _numbers(values: dict) -> dict[str, str]:

@@ -174,3 +174,22 @@ def staged_folder(out: Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def check_archive_out(option: str, out: Path, *, member: str, kind: str) -> None:
+    """Raise OutputError unless ``out`` is a new file, or a zip archive holding ``member`` (one of
+    ours of ``kind``, e.g. "SSP file", which is replaced)."""
+    import zipfile
+    out = Path(out)
+    if out.is_dir():
+        raise OutputError(option, out, f"is a folder; give the path of the {kind} to write")
+    if out.exists():
+        try:
+            with zipfile.ZipFile(out) as z:
+                ours = member in z.namelist()
+        except (zipfile.BadZipFile, OSError):
+            ours = False
+        if not ours:
+            raise OutputError(option, out, f"exists and is not {'an' if kind[0] in 'AEIOUS' else 'a'} {kind}; "
+                                           "choose another path")
+    check_writable_parent(option, out)

@@ -19,7 +19,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from master.case_fmus import carried_preset, case_parameters, experiment_of, write_case_fmu
-from master.files import OutputError, check_writable_parent
+from master.files import check_archive_out
 from master.fmu import DEFAULT_BUILD_DIR, build_fmus
 from models import interface
 from models.interface import instance_name
@@ -145,18 +145,7 @@ def export_ssp(preset_ref: str, preset: Preset, out: Path, build_dir: Path = DEF
 
 def check_ssp_out(out: Path) -> None:
     """Raise OutputError unless ``out`` is a new file or an SSP file (which is replaced)."""
-    out = Path(out)
-    if out.is_dir():
-        raise OutputError("--out", out, "is a folder; give the path of the .ssp file to write")
-    if out.exists():
-        try:
-            with zipfile.ZipFile(out) as z:
-                ours = "SystemStructure.ssd" in z.namelist()
-        except (zipfile.BadZipFile, OSError):
-            ours = False
-        if not ours:
-            raise OutputError("--out", out, "exists and is not an SSP file; choose another path")
-    check_writable_parent("--out", out)
+    check_archive_out("--out", out, member="SystemStructure.ssd", kind="SSP file")
 
 
 def export_case(preset: Preset, preset_arg: str, out: Path, build_dir: Path = DEFAULT_BUILD_DIR) -> tuple[Path, str]:

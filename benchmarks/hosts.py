@@ -88,18 +88,7 @@ def hosts(preset, work: Path) -> list[tuple[str, str, str, Run]]:
         return np.array(forces)
 
     def ecos() -> np.ndarray:
-        from ecospy import EcosSimulation
-        sim = EcosSimulation(ssp_path=str(ssp), step_size=h)
-        try:
-            sim.init()
-            forces = [sim.get_real("pantograph::contact_force")]
-            for _ in range(int(round(stop / h))):
-                sim.step()
-                forces.append(sim.get_real("pantograph::contact_force"))
-            sim.terminate()
-        finally:
-            sim.free()
-        return np.array(forces)
+        return tools.run_ecos_ssp(ssp, stop_time=stop, step=h)
 
     def fmusim() -> np.ndarray:
         return tools.run_fmusim(seq, stop_time=stop, output_interval=h, out=work / "fmusim.csv")["contact_force"]

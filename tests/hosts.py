@@ -37,7 +37,7 @@ import numpy as np
 import pytest
 
 __all__ = ["FMUSIM_SOURCE", "OMSIMULATOR_ARCHIVE", "HostError", "cache_dir", "fmusim", "in_ci", "omsimulator",
-           "read_csv", "require", "run_fmusim", "run_omsimulator_fmu", "run_omsimulator_ssp"]
+           "read_csv", "require", "run_ecos_ssp", "run_fmusim", "run_omsimulator_fmu", "run_omsimulator_ssp"]
 
 ROOT = Path(__file__).resolve().parents[1]
 VENDOR = ROOT.parent / "shared" / "vendor"
@@ -471,3 +471,25 @@ def main() -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def run_ecos_ssp(ssp: Path, *, stop_time: float, step: float, parameter_set: str | None = None,
+                 signal: str = "pantograph::contact_force") -> np.ndarray:
+    """``signal`` at every communication point (the start included) of ecos's fixed-step run of
+    ``ssp`` to ``stop_time``, initialized with ``parameter_set`` (None: its default ``init()``).
+    ecospy needs Debian's libtbb12: without it, :func:`require` (a failure in CI)."""
+    try:
+        from ecospy import EcosSimulation
+    except (ImportError, OSError) as err:
+        require(f"ecospy cannot be loaded here (it needs Debian's libtbb12): {err}")
+    sim = EcosSimulation(ssp_path=str(ssp), step_size=step)
+    try:
+        sim.init() if parameter_set is None else sim.init(parameter_set=parameter_set)
+        values = [sim.get_real(signal)]
+        for _ in range(int(round(stop_time / step))):
+            sim.step()
+            values.append(sim.get_real(signal))
+        sim.terminate()
+    finally:
+        sim.free()
+    return np.array(values)

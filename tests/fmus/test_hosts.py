@@ -94,24 +94,9 @@ def test_container_runs_in_fmpy_simulate_like_the_master(case, parallel):
 
 def test_ssp_runs_in_ecos_with_its_default_init(case):
     """ecos's default ``init()`` applies no parameter set: the case FMUs inside the SSP carry the case."""
-    try:
-        from ecospy import EcosSimulation
-    except (ImportError, OSError) as err:                          # ecospy needs Debian's libtbb12
-        from tests.hosts import require
-        require(f"ecospy cannot be loaded here: {err}")
-        return
+    from tests.hosts import run_ecos_ssp
     preset = case["preset"]
-    h = preset.simulation.time_step
-    sim = EcosSimulation(ssp_path=str(case["ssp"]), step_size=h)
-    try:
-        sim.init()
-        forces = [sim.get_real("pantograph::contact_force")]
-        for _ in range(int(round(preset.duration / h))):
-            sim.step()
-            forces.append(sim.get_real("pantograph::contact_force"))
-        sim.terminate()
-    finally:
-        sim.free()
+    forces = run_ecos_ssp(case["ssp"], stop_time=preset.duration, step=preset.simulation.time_step)
     assert _close(forces, case["held"]) < TOLERANCE
 
 

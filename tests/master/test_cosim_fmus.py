@@ -6,7 +6,7 @@ import pytest
 
 from master.cosim import CouplingOptions, Vehicle, cosimulate, fmu_parameters
 from tests.helpers import CASE, run_direct, run_direct_all, short_line
-from tests.hosts import require
+from tests.hosts import run_ecos_ssp
 
 pytestmark = pytest.mark.fmu
 
@@ -107,26 +107,12 @@ def test_ssp_runs_in_ecos_like_the_master(tmp_path):
     """ecos (another independent importer) applies one named parameter set to the whole system:
     every component's parameters are in the set "case", and the run gives the master's Jacobi
     ordering with the force held."""
-    try:
-        from ecospy import EcosSimulation
-    except (ImportError, OSError) as err:                          # ecospy needs Debian's libtbb12
-        require(f"ecospy cannot be loaded here (it needs Debian's libtbb12): {err}")
     from master.ssp import PARAMETER_SET, export_case
     preset = short_line(**CASE)
     written, _ = export_case(preset, "en50318-2002", tmp_path / "case.ssp", build_dir=tmp_path / "fmus")
-    h = preset.simulation.time_step
-    sim = EcosSimulation(ssp_path=str(written), step_size=h)
-    try:
-        sim.init(parameter_set=PARAMETER_SET)
-        forces = []
-        for _ in range(int(round(preset.duration / h))):
-            sim.step()
-            forces.append(sim.get_real("pantograph::contact_force"))
-        sim.terminate()
-    finally:
-        sim.free()
+    forces = run_ecos_ssp(written, stop_time=preset.duration, step=preset.simulation.time_step,
+                          parameter_set=PARAMETER_SET)[1:]
     master = run_direct(preset, coupling="jacobi", extrapolate=False)
-    forces = np.array(forces)
     assert forces.std() > 1.0
     assert np.abs(forces - master[1:]).max() < 1e-6 * master.max()
 

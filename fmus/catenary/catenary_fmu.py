@@ -85,7 +85,9 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             values = [getattr(self, port_name(name, port)) for name in HEAD_PARAMETERS]
             if all(v == 0 for v in values):
                 if own is None:
-                    speed = self.speed * 3.6 if self.speed > 0 else None
+                    given = self.speed
+                    own_speed = preset.simulation.speed          # the preset's km/h where it is the input
+                    speed = given * 3.6 if given > 0 and abs(given - own_speed) > 1e-12 * own_speed else None
                     own = preset_static_heads(with_static_uplift(preset, CATENARY, self.static_uplift), speed)
                 heads.append(own[port])
                 continue

@@ -11,7 +11,10 @@ typed case parameters (dropper model, tensions, spacing, static uplift) show the
 from __future__ import annotations
 
 import json
+import logging
 import os
+import tempfile
+import uuid
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -19,6 +22,7 @@ from xml.etree import ElementTree
 from master.cosim import fmu_parameters
 from master.fmu import DEFAULT_BUILD_DIR, UNITS, build_fmus
 from master.model_description import Experiment, set_case
+from master.native import NativeBinaries, NativeBuildError, compile_binaries, native_wanted
 from models.catenary.irregularity import profile_text
 from models.coupling.case import preset_static_heads
 from models.coupling.slaves import CatenarySlave
@@ -27,6 +31,7 @@ from models.presets import Preset
 from models.train import Vehicle, roof_motion_text
 
 Value = bool | int | float | str
+_log = logging.getLogger(__name__)
 
 
 def carried_preset(preset: Preset, preset_arg: str) -> tuple[Preset, str, str]:
@@ -107,13 +112,32 @@ def case_parameters(preset_ref: str, preset: Preset, *, overrides: str = "") -> 
 _COMPONENT = {"PantocatCatenary": "catenary", "PantocatPantograph": "pantograph", "PantocatVehicle": "vehicle"}
 
 
+def case_guid(generic_guid: str, starts: dict[str, Value], experiment: Experiment) -> str:
+    """The GUID of a case FMU: one per generic FMU and case (a tool that keys FMUs by GUID never
+    takes one case for another, or for the generic FMU)."""
+    text = json.dumps({"generic": generic_guid, "starts": starts, "experiment": list(vars(experiment).values())},
+                      sort_keys=True)
+    return str(uuid.uuid5(uuid.NAMESPACE_URL, f"pantocat-case:{text}"))
+
+
 def write_case_fmu(generic: Path, out: Path, starts: dict[str, Value], experiment: Experiment) -> Path:
     """``generic`` (a built FMU) as the case FMU ``out``: ``starts`` as its start values, in its
-    modelDescription and its resources, and ``experiment`` as its DefaultExperiment."""
+    modelDescription and its resources, ``experiment`` as its DefaultExperiment, and a GUID of its
+    own (the FMUs' own binary compiled again for it; where it cannot be, the generic GUID stays)."""
     with zipfile.ZipFile(generic) as zin:
         items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
     root = ElementTree.fromstring(items["modelDescription.xml"])
     set_case(root, starts, experiment)
+    identifier = root.find("CoSimulation").get("modelIdentifier", "")  # type: ignore[union-attr]
+    guid = case_guid(root.get("guid", ""), starts, experiment)
+    own = NativeBinaries(b"", b"").members(identifier)
+    if native_wanted() and all(name in items for name in own):
+        try:
+            with tempfile.TemporaryDirectory(prefix="pantocat-case-") as work:
+                items.update(compile_binaries(identifier, guid, Path(work)).members(identifier))
+            root.set("guid", guid)
+        except NativeBuildError as err:
+            _log.warning("%s keeps the generic FMU's GUID: %s", out, err)
     items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
     items[f"resources/{CASE_FILE}"] = json.dumps(starts, indent=1).encode("utf-8")
     out.parent.mkdir(parents=True, exist_ok=True)

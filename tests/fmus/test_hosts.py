@@ -53,6 +53,9 @@ def test_case_fmus_validate_with_units_and_the_case_experiment(case):
         assert md.coSimulation.canHandleVariableCommunicationStepSize is False
         assert float(md.defaultExperiment.stepSize) == preset.simulation.time_step
         assert float(md.defaultExperiment.stopTime) == pytest.approx(preset.duration)
+    generic = {p.stem: read_model_description(str(p)).guid for p in case["build"].glob("*.fmu")}
+    guids = {name: read_model_description(str(path)).guid for name, path in case["fmus"].items()}
+    assert all(guids[name] != generic[name] for name in guids)               # a GUID of the case's own
     cat = {v.name: v for v in read_model_description(str(case["fmus"]["PantocatCatenary"])).modelVariables}
     assert cat["dropper_model"].type == "Enumeration" and cat["dropper_model"].start == "1"     # rod
     assert float(cat["contact_wire_tension"].start) == preset.catenary.contact_wire.tension

@@ -46,8 +46,9 @@ UNITS = {unit.model_identifier: unit for unit in interface.UNITS}
 
 def _sources() -> list[Path]:
     files = [p for p in (ROOT / "models").rglob("*") if p.suffix in (".py", ".toml")]
-    return files + list(FMU_SOURCES.values()) + [FMU_COMMON, Path(__file__), *NATIVE_SOURCES,
-                                                 Path(__file__).with_name("native.py")]
+    here = Path(__file__)
+    return files + list(FMU_SOURCES.values()) + [FMU_COMMON, here, *NATIVE_SOURCES, here.with_name("native.py"),
+                                                 here.with_name("model_description.py")]
 
 
 def fmus_up_to_date(build_dir: Path = DEFAULT_BUILD_DIR) -> bool:

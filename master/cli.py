@@ -45,11 +45,19 @@ def _parse_set(items: list[str]) -> dict[str, object]:
 
 
 def _parse_value(text: str) -> object:
+    """A ``--set`` value: a TOML value (number, string, boolean, list), else the text as a string;
+    one value only (TOML lines after it are refused, not dropped)."""
     import tomllib
     try:
-        return tomllib.loads(f"v = {text}")["v"]
+        parsed = tomllib.loads(f"v = {text}")
     except tomllib.TOMLDecodeError:
+        if "\n" in text or "\r" in text:
+            raise UsageError(f"--set value {text[:60]!r}: one value only, on one line") from None
         return text
+    if set(parsed) != {"v"}:
+        raise UsageError(f"--set value {text[:60]!r}: one value only (it holds the TOML of several: "
+                         f"{', '.join(sorted(parsed))})")
+    return parsed["v"]
 
 
 def _add_cluster_options(parser: argparse.ArgumentParser) -> None:
@@ -476,6 +484,8 @@ def _negative_values(argv: list[str]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from master.interrupt import install
+    install()                                  # SIGTERM as Ctrl-C
     try:
         args = build_parser().parse_args(_negative_values(sys.argv[1:] if argv is None else argv))
         commands = {"run": cmd_run, "presets": cmd_presets, "build-fmus": cmd_build_fmus,
@@ -489,6 +499,11 @@ def main(argv: list[str] | None = None) -> int:
     except USER_MISTAKES as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except OSError as err:                      # the file system: a full disk, a name too long, ...
+        from master.errors import os_error_status, os_error_text
+        print(f"error: {os_error_text(err)}", file=sys.stderr)
+        return os_error_status(err)
+    except KeyboardInterrupt as err:            # Ctrl-C or SIGTERM (master.interrupt), after the clean-up
+        from master.interrupt import Terminated, exit_status
+        print(f"terminated ({err.args[0]})" if isinstance(err, Terminated) else "interrupted", file=sys.stderr)
+        return exit_status(err)

@@ -57,3 +57,23 @@ USER_MISTAKES: tuple[type[BaseException], ...] = (UsageError, ParameterError, Cl
 
 #: errors of a run that failed (exit status 1)
 RUN_FAILURES: tuple[type[BaseException], ...] = (FmuError, StudyError)
+
+
+def os_error_text(err: OSError) -> str:
+    """An OSError as one line: the path, what the system said, and what to do where it is clear."""
+    import errno
+    path = f"{err.filename}: " if err.filename else ""
+    text = f"{path}{err.strerror or err}"
+    if err.errno in (errno.ENOSPC, errno.EDQUOT):
+        text += " (free some space, or write elsewhere with --out; nothing was left half-written)"
+    elif err.errno == errno.ENAMETOOLONG:
+        text += " (at most 255 bytes a name and 4096 a path)"
+    elif err.errno == errno.EFBIG:
+        text += " (a file size limit of this process or file system; nothing was left half-written)"
+    return text
+
+
+#: OSErrors of the user's paths (status 2); any other is a failure of the run (status 1)
+def os_error_status(err: OSError) -> int:
+    import errno
+    return 2 if err.errno in (errno.ENAMETOOLONG, errno.ENOTDIR, errno.EISDIR, errno.EACCES, errno.EROFS) else 1

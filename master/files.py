@@ -49,7 +49,23 @@ def is_results_folder(path: Path) -> bool:
     return "summary.json" in names and "inputs.toml" in names and names <= _RESULTS_FILES
 
 
+#: the longest file or folder name, and the longest path, in bytes (Linux)
+NAME_MAX, PATH_MAX = 255, 4096
+
+
+def check_path_length(option: str, path: Path) -> None:
+    """Raise OutputError when a name of ``path`` or the whole of it is longer than the system allows."""
+    text = os.fsencode(os.path.abspath(path))
+    if len(text) >= PATH_MAX:
+        raise OutputError(option, Path(str(path)[:60] + "…"), f"is {len(text)} bytes long (at most {PATH_MAX - 1})")
+    for part in Path(path).parts:
+        if len(os.fsencode(part)) > NAME_MAX:
+            raise OutputError(option, Path(str(path)[:60] + "…"),
+                              f"has a name of {len(os.fsencode(part))} bytes (at most {NAME_MAX})")
+
+
 def _check_nearest_writable(option: str, path: Path, start: Path) -> None:
+    check_path_length(option, path)
     nearest = start
     while not nearest.exists():
         nearest = nearest.parent
@@ -68,6 +84,7 @@ def check_writable_parent(option: str, path: Path) -> None:
 def check_folder_out(option: str, folder: Path) -> None:
     """Raise OutputError unless ``folder`` is, or can be made as, a writable folder (nothing is made)."""
     folder = Path(folder)
+    check_path_length(option, folder)
     if folder.exists() and not folder.is_dir():
         raise OutputError(option, folder, "exists and is not a folder")
     _check_nearest_writable(option, folder, folder)
@@ -77,6 +94,7 @@ def check_results_out(path: Path, option: str = "--out") -> None:
     """Raise OutputError unless ``path`` is new, an empty folder, or a results folder of ours (which
     a run replaces); a user's file or folder is never replaced."""
     path = Path(path)
+    check_path_length(option, path)
     if path.resolve() == Path.cwd().resolve() or path.resolve() == Path(path.resolve().anchor):
         raise OutputError(option, path, "is the current or root folder; give a folder for the results")
     if path.exists() or path.is_symlink():
@@ -171,8 +189,10 @@ def staged_folder(out: Path) -> Iterator[Path]:
             shutil.rmtree(old, ignore_errors=True)
         else:
             tmp.rename(out)
-    except BaseException:
+    except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, OSError) and not err.filename:
+            err.filename = str(out)              # a failed write says what it was writing
         raise
 
 
@@ -181,6 +201,7 @@ def check_archive_out(option: str, out: Path, *, member: str, kind: str) -> None
     ours of ``kind``, e.g. "SSP file", which is replaced)."""
     import zipfile
     out = Path(out)
+    check_path_length(option, out)
     if out.is_dir():
         raise OutputError(option, out, f"is a folder; give the path of the {kind} to write")
     if out.exists():
@@ -193,3 +214,27 @@ def check_archive_out(option: str, out: Path, *, member: str, kind: str) -> None
             raise OutputError(option, out, f"exists and is not {'an' if kind[0] in 'AEIOUS' else 'a'} {kind}; "
                                            "choose another path")
     check_writable_parent(option, out)
+
+
+#: what a writer keeps free beyond its estimate: the file system's own needs and the estimate's error
+SPACE_MARGIN = 1.2
+
+
+def check_free_space(option: str, path: Path, needed: int) -> None:
+    """Raise OutputError unless the file system that ``path`` will be on has ``needed`` bytes free
+    (with :data:`SPACE_MARGIN`): before a run, not after it."""
+    nearest = Path(os.path.abspath(path))
+    while not nearest.exists():
+        nearest = nearest.parent
+    free = shutil.disk_usage(nearest).free
+    if free < needed * SPACE_MARGIN:
+        raise OutputError(option, Path(path), f"needs about {_size(needed * SPACE_MARGIN)} and {nearest} has "
+                                              f"{_size(free)} free; free some space or write elsewhere")
+
+
+def _size(n: float) -> str:
+    for unit in ("bytes", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "bytes" else f"{n:.1f} {unit}"
+        n /= 1000
+    return f"{n:.1f} GB"

@@ -197,32 +197,60 @@ class FmuInstance:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
         self.path = Path(path)
-        self.md = read_model_description(str(self.path))
-        self._own_dir = unzip_dir is None
-        self._dir = (extract(str(self.path), unzipdir=private_temp_dir("fmu")) if self._own_dir
-                     else str(unzip_dir))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.types = {v.name: v.type for v in self.md.modelVariables}
         self.messages: list[str] = []
         self.fatal = False
-
-        def logger(env, name, status, category, message):
-            self.messages.append(f"[{status}] {_text(message)}")
-
-        self._callbacks = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(logger)
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
-                               modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
         self._instantiated = False
         self._terminated = False
+        self._own_dir = unzip_dir is None
+        # made before the extraction: an interrupt or a failure in it leaves no folder behind
+        self._dir = str(private_temp_dir("fmu")) if self._own_dir else str(unzip_dir)
+        try:
+            try:
+                self.md = read_model_description(str(self.path))
+                if self._own_dir:
+                    extract(str(self.path), unzipdir=self._dir)
+            except Exception as err:        # noqa: BLE001 - a broken or foreign file: one message
+                raise FmuError(f"{self.path} cannot be read as an FMU ({type(err).__name__}: {err}); build the "
+                               f"FMUs again (python -m master build-fmus --out {self.path.parent} --force)") from None
+            self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+            self.types = {v.name: v.type for v in self.md.modelVariables}
+
+            def logger(env, name, status, category, message):
+                self.messages.append(f"[{status}] {_text(message)}")
+
+            self._callbacks = fmi2CallbackFunctions()
+            self._logger = fmi2CallbackLoggerTYPE(logger)
+            self._callbacks.logger = self._logger
+            self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+            self._callbacks.freeMemory = defaultCallbacks.freeMemory
+            try:
+                self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self._dir,
+                                       modelIdentifier=self.md.coSimulation.modelIdentifier,
+                                       instanceName=instance_name)
+            except Exception as err:        # noqa: BLE001 - the library cannot be loaded
+                raise FmuError(f"{self.md.modelName}: its binary cannot be loaded ({type(err).__name__}: {err}); "
+                               f"build the FMUs again (python -m master build-fmus --out {self.path.parent} "
+                               "--force)") from None
+        except BaseException:
+            self._remove_dir()
+            raise
+
+    def _remove_dir(self) -> None:
+        if self._own_dir:
+            shutil.rmtree(self._dir, ignore_errors=True)
 
     def __enter__(self) -> FmuInstance:
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
-        self._instantiated = True
-        self._bind_fast_calls()
+        try:
+            try:
+                self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+            except Exception:               # noqa: BLE001 - fmpy's own exception: the FMU logged why
+                raise FmuError(f"{self.md.modelName}: fmi2Instantiate failed", FmiStatus.ERROR,
+                               self.messages) from None
+            self._instantiated = True
+            self._bind_fast_calls()
+        except BaseException:
+            self.close()
+            raise
         return self
 
     def _bind_fast_calls(self) -> None:
@@ -275,8 +303,7 @@ class FmuInstance:
                 self._release_handle()
         finally:
             self._instantiated = False
-            if self._own_dir:
-                shutil.rmtree(self._dir, ignore_errors=True)
+            self._remove_dir()
 
     def _release_handle(self) -> None:
         """Release our handle on the FMU's library too, so that it unloads now, as fmpy intends,

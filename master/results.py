@@ -16,6 +16,8 @@ from __future__ import annotations
 import csv
 import json
 import tomllib
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -105,7 +107,7 @@ class ResultsFolder:
                 series = {k: data[k] for k in data.files}
             inputs = tomllib.loads((path / "inputs.toml").read_text(encoding="utf-8"))
             summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
-        except (OSError, ValueError, EOFError) as err:      # truncated or edited files
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:   # truncated, edited
             raise OutputError("results folder", path, f"cannot be read ({type(err).__name__}: {err})") from None
         return cls(path, series, inputs, summary)
 

@@ -7,6 +7,7 @@ folder and returns the summary.
 from __future__ import annotations
 
 import shutil
+import tempfile
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from master.cosim import CouplingOptions, FmuCatenary, FmuPantograph, Progress, Vehicle, cosimulate, fmu_parameters
-from master.files import check_results_out, output_lock, private_temp_dir
+from master.files import check_free_space, check_results_out, output_lock, private_temp_dir
 from master.fmu import DEFAULT_BUILD_DIR, FmuInstance, build_fmus
 from master.interrupt import deferred_interrupt
 from master.results import write_results
@@ -51,6 +52,32 @@ MAX_RECORD_BYTES = 4 * 2**30
 MAX_STEPS = 20_000_000
 
 
+def _record_rows(preset: Preset) -> tuple[int, int]:
+    """The rows a run records (one per output step, the start included) and the bytes of a row."""
+    sim, line = preset.simulation, preset.catenary.line
+    n_steps = step_count(preset.duration, sim.time_step)
+    n_out = n_steps // (1 if sim.output_step is None else whole_multiple("simulation.output_step",
+                                                                      sim.output_step, sim.time_step)) + 1
+    n_dropper = sum(line.dropper_counts())
+    return n_out, 8 * (n_dropper + 2 * (line.n_spans - 1) + 2 + 4 * preset.train.pantographs)
+
+
+#: the text of contact.csv, bytes per value (a repr of a float and its comma)
+CSV_VALUE_BYTES = 22
+
+
+def check_space(preset: Preset, out: Path, *, fmus: bool) -> None:
+    """Raise OutputError unless the file systems of ``out`` and of the temporary folder have room
+    for what the run writes: its results folder (every record and contact.csv), and for a run
+    through the FMUs the catenary's record of every internal step in the temporary folder."""
+    n_out, row_bytes = _record_rows(preset)
+    csv_bytes = n_out * (1 + 5 * preset.train.pantographs) * CSV_VALUE_BYTES
+    check_free_space("--out", out, n_out * row_bytes + csv_bytes)
+    if fmus:
+        steps = step_count(preset.duration, preset.simulation.time_step) + 1
+        check_free_space("the temporary folder", Path(tempfile.gettempdir()), steps * row_bytes)
+
+
 def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> None:
     """Raise ParameterError unless ``preset`` can be run and analysed: a bounded number of steps and
     record size, an analysis section within the travelled part of the line, a line whose static
@@ -63,10 +90,7 @@ def check_run(preset: Preset, *, section: tuple[float, float] | None = None) -> 
         raise ParameterError("simulation.duration", preset.duration,
                              f"{n_steps:.3g} time steps of {sim.time_step:g} s (at {sim.speed_kmh:g} km/h): more "
                              f"than {MAX_STEPS:.0e}; shorten the run or raise the speed")
-    n_out = n_steps // (1 if sim.output_step is None else whole_multiple("simulation.output_step",
-                                                                      sim.output_step, sim.time_step)) + 1
-    n_dropper = sum(line.dropper_counts())
-    row_bytes = 8 * (n_dropper + 2 * (line.n_spans - 1) + 2 + 4 * preset.train.pantographs)
+    n_out, row_bytes = _record_rows(preset)
     if n_out * row_bytes > MAX_RECORD_BYTES:
         raise ParameterError("simulation.duration", preset.duration,
                              f"the run would record {n_out * row_bytes / 2**30:.1f} GiB (more than "
@@ -130,17 +154,18 @@ def run_fmus(preset: Preset, *, options: CouplingOptions = CouplingOptions(), bu
         dirs = unzip_dirs or {}
         cat_par, pan_pars = fmu_parameters(preset, str(toml), results_folder=str(folder))
         count = len(pan_pars)
-        with ExitStack() as stack:
+        # Ctrl-C and SIGTERM wait for the next exchange from the FMUs' extraction on: never inside
+        # an FMU call (master.interrupt); the FMUs are then terminated, freed and their folders removed
+        with deferred_interrupt() as interrupted, ExitStack() as stack:
             cat_fmu = stack.enter_context(FmuInstance(paths["PantocatCatenary"], "catenary",
                                                       dirs.get("PantocatCatenary")))
             pan_fmus = [stack.enter_context(FmuInstance(paths["PantocatPantograph"], instance_name("pantograph", k),
                                                         dirs.get("PantocatPantograph")))
                         for k in range(count)]
-            with deferred_interrupt() as interrupted:
-                co = cosimulate(FmuCatenary(cat_fmu, cat_par, count),
-                                [FmuPantograph(fmu, par) for fmu, par in zip(pan_fmus, pan_pars, strict=True)],
-                                Vehicle.of(preset), duration=preset.duration, options=options,
-                                progress=progress, interrupted=interrupted)
+            co = cosimulate(FmuCatenary(cat_fmu, cat_par, count),
+                            [FmuPantograph(fmu, par) for fmu, par in zip(pan_fmus, pan_pars, strict=True)],
+                            Vehicle.of(preset), duration=preset.duration, options=options,
+                            progress=progress, interrupted=interrupted)
         with np.load(folder / FIELDS_FILE) as data:
             fields = {k: data[k] for k in data.files}
     finally:
@@ -185,6 +210,7 @@ def run_case(preset: Preset, *, options: SolverOptions, out: Path, section: tupl
         if step_count(preset.duration, h) < 1:
             raise ParameterError("exchange_period", h, f"longer than the run ({preset.duration:g} s)")
     check_results_out(out)
+    check_space(preset, out, fmus=not options.monolithic)
     with output_lock(out):
         result = simulate(preset, options=options, progress=progress, unzip_dirs=unzip_dirs)
         return result, write_results(result, out, section=section, extra_inputs=extra_inputs)

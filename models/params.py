@@ -33,9 +33,46 @@ class ParameterError(ValueError):
 
 # ---- checks used by the records' __post_init__ ---------------------------------------------------
 
+#: the largest magnitude of an integer parameter (a count, an index): beyond, a mistake
+MAX_INTEGER = 2**53
+
+
+def short_value(value: Any) -> Any:
+    """``value`` as a message shows it: an integer of many digits abbreviated."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > MAX_INTEGER:
+        text = str(abs(value))
+        return f"{'-' if value < 0 else ''}{text[:6]}… ({len(text)} digits)"
+    return value
+
+
+#: the longest name that becomes part of a file or folder name (a file system allows 255 bytes)
+MAX_PATH_NAME = 100
+
+
+def check_path_name(name: str, value: str) -> None:
+    """A name that becomes part of a file or folder name (a preset's name in the results folder's):
+    a string of 1 to :data:`MAX_PATH_NAME` characters with no path separator, no control character,
+    not starting with a dot (no ``..``, nothing hidden) and not absolute."""
+    if not isinstance(value, str):
+        raise ParameterError(name, value, "must be a string")
+    if not value or len(value.encode("utf-8")) > MAX_PATH_NAME:
+        raise ParameterError(name, value[:40] + ("…" if len(value) > 40 else ""),
+                             f"must be 1 to {MAX_PATH_NAME} bytes long (it names files and folders)")
+    bad = [c for c in value if c in "/\\" or ord(c) < 32 or ord(c) == 127]
+    if bad or value.startswith("."):
+        raise ParameterError(name, value, "must not hold a path separator or a control character, nor start "
+                                          "with a dot (it names files and folders)")
+
+
 def check_finite(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ParameterError(name, value, "must be a finite number")
+    try:
+        finite = math.isfinite(value)
+    except OverflowError:                       # an integer beyond any float
+        finite = False
+    if not finite:
+        raise ParameterError(name, short_value(value), "must be a finite number")
 
 
 def check_positive(name: str, value: float) -> None:
@@ -82,10 +119,15 @@ def _convert(tp: Any, value: Any, name: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(name, value, "must be a number")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:
+            raise ParameterError(name, short_value(value), "is too large for a number") from None
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ParameterError(name, value, "must be an integer")
+        if abs(value) > MAX_INTEGER:
+            raise ParameterError(name, short_value(value), f"is too large (at most {MAX_INTEGER:.3g})")
         return value
     if tp is bool:
         if not isinstance(value, bool):

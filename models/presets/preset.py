@@ -15,6 +15,7 @@ from models.pantograph.params import PantographParams
 from models.params import (
     ParameterError,
     check_non_negative,
+    check_path_name,
     check_plausible,
     check_positive,
     check_range,
@@ -68,6 +69,9 @@ class SimulationParams:
 class PresetInfo:
     name: str = "custom"
     description: str = ""
+
+    def __post_init__(self) -> None:
+        check_path_name("name", self.name)       # it names the results folder
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -29,6 +30,11 @@ class Probe:
     args: str                  # the command line after `python -m master`, with {dir} for the probe folder
     status: int                # the expected exit status
     needle: str = ""           # expected on stderr (status 2: in its one line)
+    #: a signal sent once the FMUs are being extracted, after ``delay`` s (the run must leave nothing)
+    signal: int = 0
+    delay: float = 0.0
+    #: the largest file the run may write, bytes (RLIMIT_FSIZE: a full disk while it writes)
+    file_limit: int = 0
 
 
 M = "--monolithic --preset {case}"
@@ -151,6 +157,39 @@ PROBES = [
     Probe("export-ssp --preset nowhere", 2, "nowhere"),
     Probe("export-ssp --speed -1", 2, "simulation.speed_kmh"),
     Probe("presets extra", 2, "extra"),
+    # names that become paths, numbers beyond any float, TOML after a value (issue: reliability, round 2)
+    Probe("run " + M + " --set preset.name=../../escaped", 2, "preset.name"),
+    Probe("run " + M + " --set preset.name=/etc/passwd", 2, "preset.name"),
+    Probe("run " + M + " --set preset.name=.hidden", 2, "preset.name"),
+    Probe("run " + M + " --set preset.name=", 2, "preset.name"),
+    Probe("run " + M + " --set preset.name=" + "n" * 120, 2, "preset.name"),
+    Probe("run " + M + " --set catenary.line.n_spans=1" + "0" * 400, 2, "401 digits"),
+    Probe("run " + M + " --set catenary.contact_wire.tension=-1" + "0" * 400, 2, "401 digits"),
+    Probe("run " + M + " --set 'catenary.contact_wire.tension=20000\nsimulation.speed_kmh = 100'", 2,
+          "one value only"),
+    Probe("run " + M + " --set 'preset.name=a\nb'", 2, "one value only"),
+    Probe("run " + M + " --out {dir}/" + "x" * 300, 2, "at most 255"),
+    Probe("run " + M + " --out {dir}/" + "abc/" * 1100, 2, "at most 4095"),
+    Probe("export-ssp --preset {case} --out {dir}/" + "y" * 300 + ".ssp", 2, "at most 255"),
+    Probe("run " + M + " --out {dir}/small/res", 2, "free some space"),
+    Probe("run " + M + " --out {dir}/limited --quiet", 1, "File too large", file_limit=200_000),
+    Probe("report {dir}/truncated-npz", 2, "cannot be read"),
+    Probe("compare {dir}/truncated-npz {dir}/results-ok --out {dir}/cmp", 2, "cannot be read"),
+    Probe("run --preset {case} --build-dir {dir}/broken-fmus --out {dir}/never", 1, "cannot be read as an FMU"),
+    Probe("run --preset {case} --build-dir {dir}/no-resources --out {dir}/never", 1, "no FMU resources"),
+    Probe("export-container --preset {case} --out {dir}/afile", 2, "must end in .fmu"),
+    Probe("export-container --preset {case} --out {dir}/mine.fmu", 2, "not a container FMU"),
+    Probe("run --hold-force", 2, "--hold-force"),
+    Probe("build-fmus --speed -5", 2, "simulation.speed_kmh"),
+    Probe("run --preset /dev/zero", 2, "/dev/zero"),
+    Probe("run --set train.roof_motion=/dev/zero", 2, "train.roof_motion"),
+    Probe("run --section nan:inf", 2, "--section"),
+    Probe("run --spacing inf --pantographs 2", 2, "train.spacing"),
+    # signals: Ctrl-C (130) and SIGTERM (143) as the FMUs are extracted and mid-run
+    Probe("run --preset {long} --out {dir}/sig1 --build-dir {dir}/fmus", 130, "interrupted", signal=2),
+    Probe("run --preset {long} --out {dir}/sig2 --build-dir {dir}/fmus", 130, "interrupted", signal=2, delay=1.0),
+    Probe("run --preset {long} --out {dir}/sig3 --build-dir {dir}/fmus", 143, "terminated", signal=15),
+    Probe("run --preset {long} --out {dir}/sig4 --build-dir {dir}/fmus", 143, "terminated", signal=15, delay=1.0),
     # valid runs near the edges
     Probe("run --monolithic --preset en50318-2002 --speed 350 --out {dir}/edge-350", 0),
     Probe("run --monolithic --preset en50318-2002 --speed 333 --out {dir}/edge-333", 0),
@@ -265,14 +304,21 @@ def run_fmu_probe(probe: FmuProbe, build: Path) -> dict[str, Any]:
 
 
 def _setup(folder: Path) -> dict[str, str]:
+    import zipfile
+
+    from master.fmu import build_fmus
     from master.run import SolverOptions, run_case
     from tests.helpers import short_line
+    (folder / "tmp").mkdir()
     (folder / "afile").write_text("mine")
+    (folder / "mine.fmu").write_text("my own file")
     (folder / "mydata").mkdir()
     (folder / "mydata" / "notes.txt").write_text("mine too")
     (folder / "emptydir").mkdir()
     case = folder / "case.toml"
     case.write_text(short_line(**SHORT_CASE).to_toml())
+    long = folder / "long.toml"
+    long.write_text(short_line(spans=10, **{**SHORT_CASE, "simulation.duration": 5.0}).to_toml())
     (folder / "latin1.toml").write_bytes("name = 'M\xfcller'".encode("latin-1"))
     (folder / "bad.toml").write_text("[catenary\n")
     (folder / "unknown-key.toml").write_text(case.read_text() + "\n[extra]\nfoo = 1\n")
@@ -280,33 +326,102 @@ def _setup(folder: Path) -> dict[str, str]:
     run_case(short_line(**SHORT_CASE), options=SolverOptions(monolithic=True), out=folder / "truncated")
     summary = folder / "truncated" / "summary.json"
     summary.write_text(summary.read_text()[:100])
-    return {"dir": str(folder), "case": str(case)}
+    run_case(short_line(**SHORT_CASE), options=SolverOptions(monolithic=True), out=folder / "truncated-npz")
+    npz = folder / "truncated-npz" / "timeseries.npz"
+    npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 3])
+    build_fmus(folder / "fmus")
+    for name, damage in (("broken-fmus", "truncated"), ("no-resources", "resources")):
+        shutil.copytree(folder / "fmus", folder / name)
+        fmu = folder / name / "PantocatCatenary.fmu"
+        if damage == "truncated":
+            fmu.write_bytes(fmu.read_bytes()[:1000])
+        else:
+            with zipfile.ZipFile(fmu) as z:
+                items = {i.filename: z.read(i.filename) for i in z.infolist()
+                         if not i.filename.startswith("resources/")}
+            with zipfile.ZipFile(fmu, "w") as z:
+                for member, data in items.items():
+                    z.writestr(member, data)
+        for p in (folder / name).iterdir():          # newer than the sources: not rebuilt
+            os.utime(p)
+    small = folder / "small"                          # a file system with 300 kB free (root only: else 0 bytes)
+    small.mkdir()
+    if subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", str(small)], capture_output=True).returncode:
+        small.chmod(0o555)                            # no tmpfs here: a folder that cannot be written instead
+    return {"dir": str(folder), "case": str(case), "long": str(long)}
 
 
 def _snapshot(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in [folder / "afile", folder / "mydata" / "notes.txt"]}
+    return {str(p.relative_to(folder)): p.read_bytes()
+            for p in [folder / "afile", folder / "mine.fmu", folder / "mydata" / "notes.txt"]}
+
+
+def _leftovers(folder: Path) -> list[str]:
+    """What an interrupted or failed run may have left: temporary and partial folders."""
+    tmp = folder / "tmp"
+    return sorted([p.name for p in tmp.iterdir()] + [p.name for p in folder.iterdir()
+                                                   if p.name.startswith(".") and not p.name.startswith(".ok")])
+
+
+def _signalled(cmd: list[str], probe: Probe, folder: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    """Run ``cmd``, and send ``probe.signal`` once its FMUs are being extracted (+ ``probe.delay``)."""
+    import time
+    proc = subprocess.Popen(cmd, cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.monotonic() + 120
+    tmp = folder / "tmp"
+    while not any(p.name.startswith("pantocat-fmu-") for p in tmp.iterdir()) and proc.poll() is None:
+        if time.monotonic() > deadline:
+            break
+        time.sleep(0.01)
+    time.sleep(probe.delay)
+    if proc.poll() is None:
+        proc.send_signal(probe.signal)
+    out, err = proc.communicate(timeout=300)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, Any]:
-    args = shlex.split(probe.args.format(**names))
+    args = shlex.split(probe.args.format(**names).replace("\\n", "\n"))
+    args = [a.replace("\\n", "\n") for a in args]
     before = _snapshot(folder)
-    env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": names["dir"]}
-    quiet = ["--quiet"] if args[:1] == ["run"] and not (probe.status == 0 and probe.needle) else []
-    proc = subprocess.run([sys.executable, "-m", "master", *args, *quiet],
-                          cwd=folder, capture_output=True, text=True, timeout=600, env=env)
+    left_before = _leftovers(folder)
+    env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": str(folder / "tmp")}
+    quiet = ["--quiet"] if args[:1] == ["run"] and not (probe.status == 0 and probe.needle) and not probe.signal else []
+    cmd = [sys.executable, "-m", "master", *args, *quiet]
+    if probe.signal:
+        proc = _signalled(cmd, probe, folder, env)
+    else:
+        limit = None
+        if probe.file_limit:
+            def limit() -> None:
+                import resource
+                resource.setrlimit(resource.RLIMIT_FSIZE, (probe.file_limit, probe.file_limit))
+        proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, timeout=600, env=env,
+                              preexec_fn=limit)
     lines = proc.stderr.strip().splitlines()
     traceback = "Traceback" in proc.stderr
     needle_ok = not probe.needle or probe.needle in proc.stderr
-    one_line = probe.status != 2 or len(lines) == 1
+    one_line = probe.status == 0 or len(lines) == 1
     kept = _snapshot(folder) == before
-    ok = proc.returncode == probe.status and needle_ok and one_line and not traceback and kept
+    clean = _leftovers(folder) == left_before
+    ok = proc.returncode == probe.status and needle_ok and one_line and not traceback and kept and clean
     observed = f"exit {proc.returncode}" + (f": {lines[-1][:110]}" if lines else "")
     if traceback:
         observed += " (traceback)"
     if not kept:
         observed += " (a user's file changed)"
-    return {"input": probe.args.format(dir="DIR", case="case.toml"), "expected": f"exit {probe.status}"
-            + (f", '{probe.needle}'" if probe.needle else ""), "observed": observed, "ok": ok}
+    if not clean:
+        observed += f" (left {sorted(set(_leftovers(folder)) - set(left_before))})"
+    shown = probe.args.format(dir="DIR", case="case.toml", long="long.toml")
+    if len(shown) > 120:
+        shown = shown[:100] + f"… ({len(shown)} characters)"
+    if probe.signal:
+        shown += f" + {'SIGINT' if probe.signal == 2 else 'SIGTERM'}" + (f" after {probe.delay:g} s" if probe.delay
+                                                                            else " at the FMUs' extraction")
+    if probe.file_limit:
+        shown += f" (files limited to {probe.file_limit // 1000} kB)"
+    return {"input": shown, "expected": f"exit {probe.status}" + (f", '{probe.needle}'" if probe.needle else ""),
+            "observed": observed, "ok": ok}
 
 
 def _print_table(rows: list[dict[str, Any]], first: str, second: str, *, code: bool) -> None:
@@ -328,10 +443,9 @@ def main() -> int:
             rows.append(run_probe(probe, names, folder))
             print(("ok  " if rows[-1]["ok"] else "FAIL") + f" {rows[-1]['input']}: {rows[-1]['observed']}",
                   file=sys.stderr, flush=True)
-        from master.fmu import build_fmus
         build = folder / "fmus"
-        build_fmus(build)
         fmu_rows = [run_fmu_probe(probe, build) for probe in FMU_PROBES]
+        subprocess.run(["umount", str(folder / "small")], capture_output=True)
         for r in fmu_rows:
             print(("ok  " if r["ok"] else "FAIL") + f" {r['input']}: {r['observed']}", file=sys.stderr, flush=True)
     n_ok = sum(r["ok"] for r in rows)

@@ -210,7 +210,7 @@ def run_case(preset: Preset, *, options: SolverOptions, out: Path, section: tupl
         if step_count(preset.duration, h) < 1:
             raise ParameterError("exchange_period", h, f"longer than the run ({preset.duration:g} s)")
     check_results_out(out)
-    check_space(preset, out, fmus=not options.monolithic)
     with output_lock(out):
+        check_space(preset, out, fmus=not options.monolithic)
         result = simulate(preset, options=options, progress=progress, unzip_dirs=unzip_dirs)
         return result, write_results(result, out, section=section, extra_inputs=extra_inputs)

@@ -381,8 +381,7 @@ def _signalled(cmd: list[str], probe: Probe, folder: Path, env: dict[str, str]) 
 
 
 def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, Any]:
-    args = shlex.split(probe.args.format(**names).replace("\\n", "\n"))
-    args = [a.replace("\\n", "\n") for a in args]
+    args = shlex.split(probe.args.format(**names))          # "\n" in a probe: a real newline in the value
     before = _snapshot(folder)
     left_before = _leftovers(folder)
     env = {"PYTHONPATH": str(ROOT), "PATH": os.environ.get("PATH", "/usr/bin:/bin"), "TMPDIR": str(folder / "tmp")}
@@ -412,7 +411,7 @@ def run_probe(probe: Probe, names: dict[str, str], folder: Path) -> dict[str, An
         observed += " (a user's file changed)"
     if not clean:
         observed += f" (left {sorted(set(_leftovers(folder)) - set(left_before))})"
-    shown = probe.args.format(dir="DIR", case="case.toml", long="long.toml")
+    shown = probe.args.format(dir="DIR", case="case.toml", long="long.toml").replace("\n", "\\n")
     if len(shown) > 120:
         shown = shown[:100] + f"… ({len(shown)} characters)"
     if probe.signal:

@@ -1,15 +1,16 @@
 """Shared by the pantocat FMU wrappers (bundled into each FMU's resources): the variables of a unit
 registered from its declaration in :mod:`models.interface`, failure reporting, and the FMU state,
 which holds the registered variables plus the whole internal state of the slave (``self._slave``),
-serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
-into fmi2Fatal)."""
+serialized as plain data (:mod:`models.coupling.state_codec`, never a pickle). No method lets an
+exception escape into the FMI layer (pythonfmu turns one into fmi2Fatal)."""
 import json
-import pickle
 import traceback
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
 
+from models.coupling.state_codec import StateFormatError, decode_state, encode_state
 from models.interface import CASE_FILE, Unit
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String,
@@ -64,15 +65,63 @@ def register_unit(slave, unit: Unit, getters=None):
 STEP_TOLERANCE = 1e-6
 
 
-class SlaveStateMixin:
+#: the key of what :meth:`StateBytesMixin._fmu_state_from_bytes` returns for bytes it refused
+REFUSED_STATE = "_refused_state"
+
+
+class StateBytesMixin:
+    """The serialized FMU state of an ``Fmi2Slave`` in the one format of every pantocat FMU
+    (:mod:`models.coupling.state_codec`; the FMU's binary puts its header with the GUID and the
+    mode before it). Bytes that are not a state of this model are refused with a logged error
+    (fmi2Error from the FMUs' own binary, which drops what the call returned); the state then
+    returned is a marker that :meth:`_refused` recognizes, so that setting it fails too."""
+
+    #: status used to log a failure
+    error_status = Fmi2Status.error
+    #: the keys of the state dict besides the registered variables' names
+    state_extras: tuple[str, ...] = ()
+
+    def _fmu_state_to_bytes(self, state):
+        """The state's bytes, or None (with the reason logged: fmi2Error) when it has anything
+        the format does not hold."""
+        try:
+            return encode_state(state, type(self).__name__)
+        except Exception as err:
+            self.log(f"fmi2SerializeFMUstate: the state cannot be serialized: {err}", self.error_status)
+            return None
+
+    def _fmu_state_from_bytes(self, data):
+        try:
+            state = decode_state(data, type(self).__name__)
+            if type(state) is not dict:
+                raise StateFormatError(f"the state is a {type(state).__name__}, not a dict")
+            unknown = set(state) - {v.name for v in self.vars.values()} - set(self.state_extras)
+            if unknown:
+                raise StateFormatError(f"the state holds what this FMU has not: {sorted(unknown)}")
+            return state
+        except StateFormatError as err:
+            reason = str(err)
+        except Exception:
+            reason = "\n" + traceback.format_exc()
+        self.log(f"fmi2DeSerializeFMUstate: refused: {reason}", self.error_status)
+        return {REFUSED_STATE: reason}
+
+    def _refused(self, state):
+        """True (with a logged error) for the marker of bytes that were refused."""
+        if isinstance(state, dict) and REFUSED_STATE in state:
+            self.log(f"fmi2SetFMUstate: a state that was refused: {state[REFUSED_STATE]}", self.error_status)
+            return True
+        return False
+
+
+class SlaveStateMixin(StateBytesMixin):
     """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``.
 
     ``self._failed`` marks an instance that cannot step at all (failed initialization or state
     restore); a refused step only logs and returns fmi2Discard, and the instance can be rolled back.
     """
 
-    #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
-    error_status = None
+    state_extras = ("_slave_state", "_failed")
 
     def _fail(self, message):
         """Log a failure that leaves the instance unusable; returns False (fmi2Discard)."""
@@ -132,6 +181,8 @@ class SlaveStateMixin:
             return {"_slave_state": None, "_failed": "the state could not be saved"}
 
     def _set_fmu_state(self, state):
+        if self._refused(state):
+            return False
         try:
             state = dict(state)
             slave_state = state.pop("_slave_state", None)
@@ -145,14 +196,3 @@ class SlaveStateMixin:
             self._failed = failed
         except Exception:
             self._fail("could not restore the state:\n" + traceback.format_exc())
-
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        try:
-            return pickle.loads(state)
-        except Exception:
-            return {"_slave_state": None, "_failed": "the serialized FMU state could not be read"}

@@ -1038,7 +1038,7 @@ static PyObject *state_bytes(Instance *c, fmi2FMUstate FMUstate) {
         return NULL;
     }
     PyObject *bytes = call_method(c, "_fmu_state_to_bytes", Py_BuildValue("(N)", object));
-    drain_log(c);
+    if (drain_log(c) > fmi2Warning) Py_CLEAR(bytes); /* the slave refused the state (reason logged) */
     if (bytes != NULL && !PyBytes_Check(bytes)) {
         logf_(c, fmi2Error, "the slave's _fmu_state_to_bytes did not return bytes");
         Py_CLEAR(bytes);

@@ -9,14 +9,15 @@ import math
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import register_unit
+from fmu_common import StateBytesMixin, register_unit
 from models.interface import CONTACT_PORTS, VEHICLE, port_name
 
 
-class PantocatVehicle(Fmi2Slave):
+class PantocatVehicle(StateBytesMixin, Fmi2Slave):
     author = "pantocat"
     description = VEHICLE.description
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=8.0, step_size=1e-3)
+    state_extras = ("_time", "_failed")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -80,6 +81,8 @@ class PantocatVehicle(Fmi2Slave):
         return state
 
     def _set_fmu_state(self, state):
+        if self._refused(state):
+            return False
         state = dict(state)
         self._time = state.pop("_time", self._time)
         self._failed = state.pop("_failed", self._failed)

@@ -5,6 +5,7 @@ serialized as plain data (:mod:`models.coupling.state_codec`, never a pickle). N
 exception escape into the FMI layer (pythonfmu turns one into fmi2Fatal)."""
 import json
 import traceback
+import types
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
@@ -69,49 +70,84 @@ STEP_TOLERANCE = 1e-6
 REFUSED_STATE = "_refused_state"
 
 
+class _instance_or_class_method:
+    """A method bound to the instance when called on one (the FMUs' own binary calls the byte
+    conversion on the slave) and to the class when called on the class (pythonfmu's binary calls
+    its static ``_fmu_state_to_bytes``/``_fmu_state_from_bytes`` there)."""
+
+    def __init__(self, function):
+        self.function = function
+        self.__doc__ = function.__doc__
+
+    def __get__(self, instance, owner=None):
+        return types.MethodType(self.function, instance if instance is not None else owner)
+
+
 class StateBytesMixin:
     """The serialized FMU state of an ``Fmi2Slave`` in the one format of every pantocat FMU
     (:mod:`models.coupling.state_codec`; the FMU's binary puts its header with the GUID and the
     mode before it). Bytes that are not a state of this model are refused with a logged error
     (fmi2Error from the FMUs' own binary, which drops what the call returned); the state then
-    returned is a marker that :meth:`_refused` recognizes, so that setting it fails too."""
+    returned is a marker that :meth:`_refused` recognizes, so that setting it fails too. Called
+    on the class (pythonfmu's binary), the conversion has no instance to log through: the reason
+    is logged when the marker is set."""
 
     #: status used to log a failure
     error_status = Fmi2Status.error
     #: the keys of the state dict besides the registered variables' names
     state_extras: tuple[str, ...] = ()
 
+    @_instance_or_class_method
     def _fmu_state_to_bytes(self, state):
-        """The state's bytes, or None (with the reason logged: fmi2Error) when it has anything
-        the format does not hold."""
+        """The state's bytes, or None (with the reason logged: fmi2Error) when it holds anything
+        the format does not."""
         try:
-            return encode_state(state, type(self).__name__)
+            return encode_state(state, _model_identifier(self))
         except Exception as err:
-            self.log(f"fmi2SerializeFMUstate: the state cannot be serialized: {err}", self.error_status)
+            if not isinstance(self, type):
+                self.log(f"fmi2SerializeFMUstate: the state cannot be serialized: {err}", self.error_status)
             return None
 
+    @_instance_or_class_method
     def _fmu_state_from_bytes(self, data):
+        """The state in ``data``, or the marker of a refused state (the reason logged)."""
         try:
-            state = decode_state(data, type(self).__name__)
+            state = decode_state(data, _model_identifier(self))
             if type(state) is not dict:
                 raise StateFormatError(f"the state is a {type(state).__name__}, not a dict")
-            unknown = set(state) - {v.name for v in self.vars.values()} - set(self.state_extras)
-            if unknown:
-                raise StateFormatError(f"the state holds what this FMU has not: {sorted(unknown)}")
+            if not isinstance(self, type):
+                self._check_keys(state)
             return state
         except StateFormatError as err:
             reason = str(err)
         except Exception:
             reason = "\n" + traceback.format_exc()
-        self.log(f"fmi2DeSerializeFMUstate: refused: {reason}", self.error_status)
+        if not isinstance(self, type):
+            self.log(f"fmi2DeSerializeFMUstate: refused: {reason}", self.error_status)
         return {REFUSED_STATE: reason}
 
+    def _check_keys(self, state):
+        unknown = set(state) - {v.name for v in self.vars.values()} - set(self.state_extras)
+        if unknown:
+            raise StateFormatError(f"the state holds what this FMU has not: {sorted(unknown)}")
+
     def _refused(self, state):
-        """True (with a logged error) for the marker of bytes that were refused."""
-        if isinstance(state, dict) and REFUSED_STATE in state:
-            self.log(f"fmi2SetFMUstate: a state that was refused: {state[REFUSED_STATE]}", self.error_status)
-            return True
-        return False
+        """True (with the reason logged) for the marker of bytes that were refused, or a state
+        with keys that are no variable of this FMU."""
+        reason = state.get(REFUSED_STATE) if isinstance(state, dict) else "the state is no dict"
+        if reason is None:
+            try:
+                self._check_keys(state)
+                return False
+            except StateFormatError as err:
+                reason = str(err)
+        self.log(f"fmi2SetFMUstate: a state that was refused: {reason}", self.error_status)
+        return True
+
+
+def _model_identifier(slave_or_class):
+    """The model identifier: the slave's class name (pythonfmu names the FMU after it)."""
+    return (slave_or_class if isinstance(slave_or_class, type) else type(slave_or_class)).__name__
 
 
 class SlaveStateMixin(StateBytesMixin):

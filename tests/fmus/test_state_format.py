@@ -291,7 +291,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
-fmu, line, marker = sys.argv[1:4]
+fmu, line, marker, binary = sys.argv[1:5]          # binary: "own" or "stock" (pythonfmu's)
 messages = []
 LOGGER = fmi2CallbackLoggerTYPE(lambda env, name, status, category, message:
                                 messages.append([status, message.decode("utf-8", "replace")]))
@@ -301,7 +301,7 @@ md = read_model_description(fmu)
 vr = {v.name: v.valueReference for v in md.modelVariables}
 slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName="crafted")
-slave.instantiate(callbacks=cb, loggingOn=False)
+slave.instantiate(callbacks=cb, loggingOn=binary == "stock")   # pythonfmu's binary: messages with logging on
 slave.setupExperiment(startTime=0.0)
 slave.enterInitializationMode()
 if "preset" in vr:
@@ -318,7 +318,8 @@ FRAME
 
 state = slave.getFMUstate()
 blob = slave.serializeFMUstate(state)
-header = blob[:8 + len(md.guid) + 2]           # this FMU's own valid header: "PCFMUST1", GUID, NUL, mode
+# this FMU's own valid header: "PCFMUST1", the GUID, NUL, the mode (pythonfmu's binary writes none)
+header = blob[:8 + len(md.guid) + 2] if binary == "own" else b""
 model = md.coSimulation.modelIdentifier
 evil = pickle.dumps(Marker())
 declared = {"arrays": [["|O", [1]]], "tree": {"$array": 0}}
@@ -331,8 +332,13 @@ crafted = {"pickle": header + evil, "pickle_protocol_0": header + pickle.dumps(M
 out = {"ours": blob[len(header):].startswith(b"PCSTATE\\0")}
 for name, data in crafted.items():
     try:
-        slave.deSerializeFMUstate(data)
+        copy = slave.deSerializeFMUstate(data)
         out[name] = 0
+        try:                                             # pythonfmu's binary cannot refuse it: set refuses
+            slave.setFMUstate(copy)
+            out[name + "_set"] = 0
+        except FMICallException as err:
+            out[name + "_set"] = err.status
     except FMICallException as err:
         out[name] = err.status
     out[name + "_message"] = messages[-1][1] if messages else ""
@@ -356,16 +362,37 @@ def test_a_pickle_after_a_valid_header_is_refused_and_never_runs(fmus, line, nam
     fmi2Error with the reason logged, the file is never created, and the instance goes on. In a
     fresh process: a crash there fails this test instead of ending pytest."""
     marker = tmp_path / "marker"
-    script = CRAFTED.replace("FRAME", inspect.getsource(_frame))
-    proc = subprocess.run([sys.executable, "-c", script, str(fmus[name]), str(line), str(marker)],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out = _crafted(fmus[name], line, marker, "own")
     assert out["ours"] is True                               # the header is the binary's, all of it
     for case, reason in (("pickle", "looks like a pickle"), ("pickle_protocol_0", "not a pantocat state"),
                          ("object_array", "dtype object"), ("object_array_declared_f8", "a0.npy has dtype object")):
         assert out[case] == 3, case                         # fmi2Error
         assert "fmi2DeSerializeFMUstate: refused" in out[case + "_message"] and reason in out[case + "_message"]
+    assert out["marker"] is False and not marker.exists()
+    assert out["restored"] is True
+
+
+def _crafted(fmu, line, marker, binary):
+    script = CRAFTED.replace("FRAME", inspect.getsource(_frame))
+    proc = subprocess.run([sys.executable, "-c", script, str(fmu), str(line), str(marker), binary],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+@pytest.mark.fmu
+def test_with_pythonfmus_binary_a_crafted_state_never_runs_and_a_real_one_restores(line, tmp_path, monkeypatch):
+    """pythonfmu's binary (PANTOCAT_FMU_BINARY=stock) calls the byte conversion on the class and
+    cannot return fmi2Error from it without fmi2Fatal: the crafted state deserializes with fmi2OK
+    but is never run, and setting it changes nothing and logs the reason."""
+    monkeypatch.setenv("PANTOCAT_FMU_BINARY", "stock")
+    built = build_fmus(tmp_path / "stock", force=True)
+    marker = tmp_path / "marker"
+    out = _crafted(built["PantocatCatenary"], line, marker, "stock")
+    assert out["ours"] is True
+    for case in ("pickle", "pickle_protocol_0", "object_array", "object_array_declared_f8"):
+        assert "fmi2SetFMUstate: a state that was refused" in out[case + "_message"], case
+    assert "looks like a pickle" in out["pickle_message"]
     assert out["marker"] is False and not marker.exists()
     assert out["restored"] is True
 

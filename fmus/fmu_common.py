@@ -1,15 +1,17 @@
 """Shared by the pantocat FMU wrappers (bundled into each FMU's resources): the variables of a unit
 registered from its declaration in :mod:`models.interface`, failure reporting, and the FMU state,
 which holds the registered variables plus the whole internal state of the slave (``self._slave``),
-serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
-into fmi2Fatal)."""
+serialized as plain data (:mod:`models.coupling.state_codec`, never a pickle). No method lets an
+exception escape into the FMI layer (pythonfmu turns one into fmi2Fatal)."""
 import json
-import pickle
 import traceback
+import types
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
 
+from models.coupling.state_codec import StateFormatError, decode_state, encode_state
 from models.interface import CASE_FILE, Unit
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String,
@@ -64,15 +66,98 @@ def register_unit(slave, unit: Unit, getters=None):
 STEP_TOLERANCE = 1e-6
 
 
-class SlaveStateMixin:
+#: the key of what :meth:`StateBytesMixin._fmu_state_from_bytes` returns for bytes it refused
+REFUSED_STATE = "_refused_state"
+
+
+class _instance_or_class_method:
+    """A method bound to the instance when called on one (the FMUs' own binary calls the byte
+    conversion on the slave) and to the class when called on the class (pythonfmu's binary calls
+    its static ``_fmu_state_to_bytes``/``_fmu_state_from_bytes`` there)."""
+
+    def __init__(self, function):
+        self.function = function
+        self.__doc__ = function.__doc__
+
+    def __get__(self, instance, owner=None):
+        return types.MethodType(self.function, instance if instance is not None else owner)
+
+
+class StateBytesMixin:
+    """The serialized FMU state of an ``Fmi2Slave`` in the one format of every pantocat FMU
+    (:mod:`models.coupling.state_codec`; the FMU's binary puts its header with the GUID and the
+    mode before it). Bytes that are not a state of this model are refused with a logged error
+    (fmi2Error from the FMUs' own binary, which drops what the call returned); the state then
+    returned is a marker that :meth:`_refused` recognizes, so that setting it fails too. Called
+    on the class (pythonfmu's binary), the conversion has no instance to log through: the reason
+    is logged when the marker is set."""
+
+    #: status used to log a failure
+    error_status = Fmi2Status.error
+    #: the keys of the state dict besides the registered variables' names
+    state_extras: tuple[str, ...] = ()
+
+    @_instance_or_class_method
+    def _fmu_state_to_bytes(self, state):
+        """The state's bytes, or None (with the reason logged: fmi2Error) when it holds anything
+        the format does not."""
+        try:
+            return encode_state(state, _model_identifier(self))
+        except Exception as err:
+            if not isinstance(self, type):
+                self.log(f"fmi2SerializeFMUstate: the state cannot be serialized: {err}", self.error_status)
+            return None
+
+    @_instance_or_class_method
+    def _fmu_state_from_bytes(self, data):
+        """The state in ``data``, or the marker of a refused state (the reason logged)."""
+        try:
+            state = decode_state(data, _model_identifier(self))
+            if type(state) is not dict:
+                raise StateFormatError(f"the state is a {type(state).__name__}, not a dict")
+            if not isinstance(self, type):
+                self._check_keys(state)
+            return state
+        except StateFormatError as err:
+            reason = str(err)
+        except Exception:
+            reason = "\n" + traceback.format_exc()
+        if not isinstance(self, type):
+            self.log(f"fmi2DeSerializeFMUstate: refused: {reason}", self.error_status)
+        return {REFUSED_STATE: reason}
+
+    def _check_keys(self, state):
+        unknown = set(state) - {v.name for v in self.vars.values()} - set(self.state_extras)
+        if unknown:
+            raise StateFormatError(f"the state holds what this FMU has not: {sorted(unknown)}")
+
+    def _refused(self, state):
+        """True (with the reason logged) for the marker of bytes that were refused, or a state
+        with keys that are no variable of this FMU."""
+        reason = state.get(REFUSED_STATE) if isinstance(state, dict) else "the state is no dict"
+        if reason is None:
+            try:
+                self._check_keys(state)
+                return False
+            except StateFormatError as err:
+                reason = str(err)
+        self.log(f"fmi2SetFMUstate: a state that was refused: {reason}", self.error_status)
+        return True
+
+
+def _model_identifier(slave_or_class):
+    """The model identifier: the slave's class name (pythonfmu names the FMU after it)."""
+    return (slave_or_class if isinstance(slave_or_class, type) else type(slave_or_class)).__name__
+
+
+class SlaveStateMixin(StateBytesMixin):
     """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``.
 
     ``self._failed`` marks an instance that cannot step at all (failed initialization or state
     restore); a refused step only logs and returns fmi2Discard, and the instance can be rolled back.
     """
 
-    #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
-    error_status = None
+    state_extras = ("_slave_state", "_failed")
 
     def _fail(self, message):
         """Log a failure that leaves the instance unusable; returns False (fmi2Discard)."""
@@ -132,6 +217,8 @@ class SlaveStateMixin:
             return {"_slave_state": None, "_failed": "the state could not be saved"}
 
     def _set_fmu_state(self, state):
+        if self._refused(state):
+            return False
         try:
             state = dict(state)
             slave_state = state.pop("_slave_state", None)
@@ -145,14 +232,3 @@ class SlaveStateMixin:
             self._failed = failed
         except Exception:
             self._fail("could not restore the state:\n" + traceback.format_exc())
-
-    @staticmethod
-    def _fmu_state_to_bytes(state):
-        return pickle.dumps(state)
-
-    @staticmethod
-    def _fmu_state_from_bytes(state):
-        try:
-            return pickle.loads(state)
-        except Exception:
-            return {"_slave_state": None, "_failed": "the serialized FMU state could not be read"}

@@ -100,6 +100,7 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
         try:
+            from models.catenary.compiled import KernelsUnavailable
             from models.coupling.case import apply_typed, typed_parameters
             from models.coupling.slaves import CatenarySlave
             from models.interface import CatenaryInputs
@@ -116,8 +117,9 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             with warnings.catch_warnings(record=True) as caught:   # e.g. the numpy step instead of the compiled one
                 warnings.simplefilter("always")
                 self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
-            for warning in caught:
-                self.log(str(warning.message), Fmi2Status.warning)
+            for warning in caught:      # the compiled step missing is information: the numpy step is the reference
+                info = issubclass(warning.category, KernelsUnavailable)
+                self.log(str(warning.message), Fmi2Status.ok if info else Fmi2Status.warning)
             forces = self._slave.initialize(positions=preset.start_positions(), speed=self.speed, heads=heads)
             for port in range(self._count):
                 setattr(self, port_name("contact_force", port), float(forces[port]))

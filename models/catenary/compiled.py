@@ -47,6 +47,11 @@ _loaded: ModuleType | None = None
 _tried = False
 
 
+class KernelsUnavailable(RuntimeWarning):
+    """The compiled kernels cannot be used here (numba missing or failing): the numpy step runs
+    instead, the same results, slower. Information rather than a fault (the FMUs log it so)."""
+
+
 def cache_dir() -> Path:
     """Where the compiled kernels are cached (see the module docstring)."""
     if os.environ.get(CACHE_DIR):
@@ -80,7 +85,7 @@ def load(*, every_kernel: bool = False) -> ModuleType | None:
         _loaded = kernels
     except Exception as err:  # noqa: BLE001 - any failure of numba means the numpy path
         warnings.warn(f"compiled catenary kernels unavailable ({type(err).__name__}: {err}); using the numpy "
-                      f"step (set {SWITCH}=0 to silence this)", RuntimeWarning, stacklevel=2)
+                      f"step (set {SWITCH}=0 to silence this)", KernelsUnavailable, stacklevel=2)
         _loaded = None
     return _loaded
 

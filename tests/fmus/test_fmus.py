@@ -1,6 +1,7 @@
 """The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
 save/restore, several instances, refused inputs, and the coupled co-simulation against the
 monolithic solver."""
+import os
 import subprocess
 import sys
 import textwrap
@@ -447,10 +448,17 @@ def test_an_unequal_irregular_stitched_line_through_the_fmus_matches_monolithic(
 
 HOST_WITHOUT_NUMBA = '''
 import sys
-sys.modules["numba"] = None                     # numba missing in this host
+sys.modules["numba"] = None                     # numba missing in this host: `import numba` fails
+try:
+    import numba
+except ImportError:
+    print("numba import fails")
 from master.fmu import FmuInstance
 with FmuInstance({fmu!r}, "cat") as fmu:
-    fmu.setup({{"preset": "en50318-2002"}})
+    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, 0.0)
+    fmu.call("enterInitializationMode", fmu.slave.enterInitializationMode)
+    fmu.set(preset="en50318-2002", overrides="simulation.start_position = 50.0", position=50.0)
+    print("exitInitializationMode", fmu.slave.fmi2ExitInitializationMode(fmu.slave.component))
     fmu.set(contact_force=100.0)
     fmu.do_step(0.0, 5e-4)
     print("wire", fmu.get_reals(["wire_height"])[0])
@@ -460,14 +468,22 @@ with FmuInstance({fmu!r}, "cat") as fmu:
 
 
 def test_the_catenary_fmu_without_numba_logs_it_and_steps(fmus, tmp_path):
-    """Where numba cannot be imported, the catenary FMU says so through the FMI logger (a warning)
-    and runs the numpy step."""
+    """Where numba cannot be imported (an import of it fails, as in a Python without it), the
+    catenary FMU says so through the FMI logger as information (status OK: fmusim and
+    fmu-manipulation-toolbox containers stop on a warning) and runs the numpy step:
+    fmi2ExitInitializationMode returns fmi2OK."""
     code = HOST_WITHOUT_NUMBA.format(fmu=str(fmus["PantocatCatenary"]))
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    env = {k: v for k, v in os.environ.items() if k != "PANTOCAT_NUMBA"}       # numba not switched off: missing
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT,
+                          env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in proc.stdout.splitlines())
-    warned = [line for line in proc.stdout.splitlines() if line.startswith("message") and "numpy step" in line]
-    assert warned and "[1]" in warned[0], proc.stdout[-2000:]
+    lines = proc.stdout.splitlines()
+    assert "numba import fails" in lines
+    assert "exitInitializationMode 0" in lines, proc.stdout[-2000:]
+    assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in lines)
+    told = [line for line in lines if line.startswith("message") and "numpy step" in line]
+    assert told and "[0]" in told[0] and "numba" in told[0], proc.stdout[-2000:]
+    assert not any(line.startswith("message [1]") for line in lines), proc.stdout[-2000:]
 
 
 def _master_run(fmus, preset, catenary: dict, pantograph: dict):

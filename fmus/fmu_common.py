@@ -4,6 +4,7 @@ which holds the registered variables plus the whole internal state of the slave 
 serialized with pickle. No method lets an exception escape into the FMI layer (pythonfmu turns one
 into fmi2Fatal)."""
 import json
+import math
 import pickle
 import traceback
 from pathlib import Path
@@ -64,15 +65,39 @@ def register_unit(slave, unit: Unit, getters=None):
 STEP_TOLERANCE = 1e-6
 
 
-class SlaveStateMixin:
+class ExperimentMixin:
+    """The experiment's start time for an ``Fmi2Slave`` (``self._start_time``, 0 until
+    ``fmi2SetupExperiment``): the slaves count their time from 0, and a communication point is
+    measured from the start time (:meth:`_elapsed`)."""
+
+    #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
+    error_status = None
+    _start_time = 0.0
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """Keep the start time; refuse one that is not a finite number, or a stop time before it
+        (logged with error status, returns False: fmi2Error)."""
+        if not isinstance(start_time, (int, float)) or not math.isfinite(start_time):
+            self.log(f"fmi2SetupExperiment: start time {start_time!r} s: must be a finite number", self.error_status)
+            return False
+        if stop_time is not None and not stop_time >= start_time:
+            self.log(f"fmi2SetupExperiment: stop time {stop_time!r} s before the start time {start_time!r} s",
+                     self.error_status)
+            return False
+        self._start_time = float(start_time)
+        return None
+
+    def _elapsed(self, current_time):
+        """``current_time`` (a communication point, s) measured from the experiment's start time."""
+        return current_time - self._start_time
+
+
+class SlaveStateMixin(ExperimentMixin):
     """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``.
 
     ``self._failed`` marks an instance that cannot step at all (failed initialization or state
     restore); a refused step only logs and returns fmi2Discard, and the instance can be rolled back.
     """
-
-    #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
-    error_status = None
 
     def _fail(self, message):
         """Log a failure that leaves the instance unusable; returns False (fmi2Discard)."""
@@ -108,12 +133,13 @@ class SlaveStateMixin:
 
     def _check_step(self, current_time, step_size):
         """The reason to refuse a step that FMI 2.0 does not allow, or None: after terminate, or at a
-        communication point other than where the last step ended."""
+        communication point other than where the last step ended (the slave's time from the
+        experiment's start time)."""
         if getattr(self, "_terminated", False):
             return "doStep after terminate"
         if self._slave is None:
             return None
-        now = self._slave.time
+        now = self._start_time + self._slave.time
         if abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
             return f"communication point {current_time!r} s: the instance is at {now!r} s"
         return None

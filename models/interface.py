@@ -310,7 +310,7 @@ PANTOGRAPH = Unit("pantograph", "PantocatPantograph",
 
 VEHICLE = Unit("vehicle", "PantocatVehicle",
                "Constant-speed vehicle: each pantograph's position along the line and the car-roof motion under it", (
-    _parameter("start_position", "Real", "m", "leading pantograph's position at time 0", 0.0),
+    _parameter("start_position", "Real", "m", "leading pantograph's position at the experiment's start time", 0.0),
     _parameter("speed", "Real", "m/s", "constant speed", 0.0, display_unit="km/h"),
     _parameter("pantographs", "Integer", "–", f"pantographs, 1–{CONTACT_PORTS}", 1),
     *(_parameter(f"offset_{k + 1}", "Real", "m", f"pantograph {k + 1}'s distance behind the leading one", 0.0)

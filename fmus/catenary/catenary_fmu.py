@@ -5,7 +5,9 @@ Parameters: a preset (or TOML file) and ``overrides`` (``name = value`` TOML lin
 the number of contact ports used (one per pantograph: port 1 has the plain variable names, port k
 the suffix ``_k``); the static start against each pantograph's head, given by three parameters per
 port; the monitored span; the folder where every dropper's force is written at terminate. Failures
-are logged and refused through the FMI status (do_step returns fmi2Discard), never raised."""
+are logged and refused through the FMI status (do_step returns fmi2Discard), never raised.
+
+Communication points are measured from the experiment's start time."""
 import warnings
 
 from pythonfmu import DefaultExperiment, Fmi2Slave

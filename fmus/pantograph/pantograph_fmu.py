@@ -6,7 +6,7 @@ Parameters: a preset (or TOML file) whose pantograph table (the ``index``-th of 
 time step are used,
 ``overrides`` (``name = value`` TOML lines by dotted name), and the wire height to start against
 (``start_wire_height`` when ``use_start_wire_height``, else the input). Failures are logged and
-refused, never raised.
+refused, never raised. Communication points are measured from the experiment's start time.
 """
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status

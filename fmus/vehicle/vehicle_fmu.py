@@ -2,18 +2,21 @@
 line and the car-roof vertical motion under it (from a recorded CSV, or none), for importers that
 have no vehicle model of their own (the SSP export uses it); its variables are declared in
 models.interface.VEHICLE. The outputs are computed when read, from the parameters and the time of
-the communication point (the end of the last step, 0 before the first): an importer that reads them
-during initialization, before this FMU's own initialization ends, gets the right start values."""
+the communication point measured from the experiment's start time (the end of the last step, 0
+before the first: the leading pantograph is at ``start_position`` at the start time, and the roof
+motion's time 0 is the start time): an importer that reads them during initialization, before this
+FMU's own initialization ends, gets the right start values."""
 import math
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import register_unit
+from fmu_common import ExperimentMixin, register_unit
 from models.interface import CONTACT_PORTS, VEHICLE, port_name
 
 
-class PantocatVehicle(Fmi2Slave):
+class PantocatVehicle(ExperimentMixin, Fmi2Slave):
+    error_status = Fmi2Status.error
     author = "pantocat"
     description = VEHICLE.description
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=8.0, step_size=1e-3)
@@ -89,5 +92,5 @@ class PantocatVehicle(Fmi2Slave):
         if self._failed:
             self.log(f"refusing to step: {self._failed}", Fmi2Status.error)
             return False
-        self._time = current_time + step_size
+        self._time = self._elapsed(current_time) + step_size
         return True

@@ -15,7 +15,7 @@ from master.fmu import FmuError, FmuInstance, build_fmus
 from models.catenary.model import CatenaryModel
 from models.catenary.reference import newton_piecewise
 from models.coupling.monolithic import MonolithicSolver
-from models.interface import BaseMotion, CatenaryInputs, PantographInputs
+from models.interface import BaseMotion, CatenaryInputs, PantographInputs, WireSignals
 from models.pantograph.model import PantographModel
 from tests.helpers import CASE, ROOT, short_line
 
@@ -527,3 +527,55 @@ def test_bad_typed_parameters_are_refused_naming_them(fmus):
         with pytest.raises(FmuError) as err:
             fmu.setup({"static_uplift": -1.0}, {"wire_height": 0.0})
         assert "static_uplift" in str(err.value)
+
+
+# ---- edges of the FMI contract ---------------------------------------------------------------
+
+def _setup_at(fmu, start_time, parameters, inputs=None):
+    """setupExperiment at ``start_time``, then the parameters and inputs, initialization."""
+    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start_time)
+    fmu.call("enterInitializationMode", fmu.slave.enterInitializationMode)
+    fmu.set(**parameters, **(inputs or {}))
+    fmu.call("exitInitializationMode", fmu.slave.exitInitializationMode)
+
+
+def test_an_experiment_that_starts_at_10_s_steps_from_10_s(fmus, tmp_path):
+    """fmi2SetupExperiment(startTime = 10 s): communication points are measured from the start time,
+    so the catenary and the pantograph step from 10 s exactly as they step from 0 otherwise (a
+    point of 0 s is then refused), and the vehicle is at its start position at 10 s. A start time
+    that is not a number, or a stop time before it, is refused with fmi2Error."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    runs = {}
+    for t0 in (0.0, 10.0):
+        with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
+            _setup_at(c, t0, {"preset": str(path)}, {"position": 50.0, "speed": 20.0})
+            wire = dict(zip(WireSignals._fields, c.get_reals(list(WireSignals._fields))))
+            _setup_at(p, t0, {"preset": str(path)}, {**wire, "speed": 20.0})
+            rows = []
+            for n in range(40):                          # Gauss–Seidel: the pantograph, then the catenary
+                t = t0 + n * h
+                p.set(**dict(zip(WireSignals._fields, c.get_reals(list(WireSignals._fields)))))
+                p.do_step(t, h)
+                c.set(position=50.0 + 20.0 * n * h, contact_force=p.get_reals(["contact_force"])[0])
+                c.do_step(t, h)
+                rows.append(c.get_reals(["wire_height"]) + p.get_reals(["contact_force", "head_height"]))
+            runs[t0] = rows
+            if t0:
+                with pytest.raises(FmuError) as err:
+                    c.do_step(0.0, h)
+                assert err.value.status == 2 and "communication point 0.0 s" in c.messages[-1]
+    assert runs[10.0] == runs[0.0]
+    assert 50.0 < np.mean([r[1] for r in runs[0.0]]) < 500.0              # a pressed pantograph
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as v:
+        _setup_at(v, 10.0, {"start_position": 100.0, "speed": 10.0, "pantographs": 2, "offset_2": 50.0})
+        assert v.get_reals(["position", "position_2"]) == [100.0, 50.0]
+        v.do_step(10.0, 1.0)
+        assert v.get_reals(["position", "position_2"]) == [110.0, 60.0]
+    for unit in ("PantocatCatenary", "PantocatVehicle"):
+        for start, stop in ((float("nan"), None), (10.0, 5.0)):
+            with FmuInstance(fmus[unit], "x") as fmu:
+                with pytest.raises(FmuError) as err:
+                    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start, stop)
+                assert err.value.status == 3 and "fmi2SetupExperiment" in fmu.messages[-1]

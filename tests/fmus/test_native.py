@@ -458,6 +458,36 @@ def test_the_fmus_run_in_fmusim_without_ld_preload(fmus, tmp_path):
     assert proc.returncode != 0 and "unknown preset" in proc.stdout + proc.stderr
 
 
+def test_fmusim_runs_the_catenary_without_numba_and_the_pantograph_from_10_s(fmus, line, tmp_path):
+    """In fmusim, which stops at a warning of fmi2ExitInitializationMode: a Python whose numba
+    cannot be imported (a package of that name raising ImportError first on PYTHONPATH) runs the
+    catenary, the missing kernels told with status OK; and an experiment from 10 s runs the
+    pantograph from 10 s (each step from the end of the last)."""
+    exe = str(fmusim())
+    hidden = tmp_path / "hidden" / "numba"
+    hidden.mkdir(parents=True)
+    (hidden / "__init__.py").write_text("raise ImportError('No module named numba (hidden by the test)')\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PANTOCAT_NUMBA")}
+    out = tmp_path / "cat.csv"
+    proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.005", "--output-interval", "5e-4",
+                           "--logging-on", "--log-level", "ok", "--start-value", "preset", str(line),
+                           "--output-file", str(out), str(fmus["PantocatCatenary"])],
+                          capture_output=True, text=True, timeout=300, env=dict(env, PYTHONPATH=str(hidden.parent)))
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text[-3000:]
+    assert "[OK] compiled catenary kernels unavailable (ImportError: No module named numba" in text, text[-3000:]
+    assert "[Warning]" not in text
+    assert np.loadtxt(out, delimiter=",", skiprows=1).shape[0] == 11
+    out = tmp_path / "pan.csv"
+    proc = subprocess.run([exe, "--interface-type", "cs", "--start-time", "10", "--stop-time", "10.05",
+                           "--output-file", str(out), str(fmus["PantocatPantograph"])],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows.shape[0] == 51 and rows[0, 0] == 10.0 and rows[-1, 0] == pytest.approx(10.05)
+    assert np.all(rows[:, 1] > 0)                                       # the head pressed up
+
+
 def test_reset_after_a_failed_initialization_gives_a_fresh_instance(fmus, line):
     out = _probe('''
         slave, vr = open_fmu("{fmu}")

@@ -28,28 +28,35 @@ def case_start_values(slave):
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def register_unit(slave, unit: Unit, getters=None):
+def register_unit(slave, unit: Unit, getters=None, setters=None):
     """Register every variable of ``unit`` on ``slave``, in the declaration's order, each starting
-    at its start value (a case FMU's from its resources, :func:`case_start_values`). Outputs in
-    ``getters`` (name -> callable) are computed when read (no
-    setter: nothing to restore); the others are attributes of the slave."""
+    at its start value (a case FMU's from its resources, :func:`case_start_values`; all kept in
+    ``slave._start_values`` by name). Outputs in ``getters`` (name -> callable) are computed when
+    read (no setter: nothing to restore); the others are attributes of the slave, set through
+    ``setters`` (name -> callable taking the value; it may refuse a value by logging an error,
+    which the FMUs' own binary answers with fmi2Error) where given."""
     getters = getters or {}
+    setters = setters or {}
     try:
         case = case_start_values(slave)
     except (OSError, ValueError) as err:
         case = {}
         slave._failed = f"the case of this FMU ({CASE_FILE}) cannot be read: {err}"
+    slave._start_values = {}
     for v in unit.variables:
         kind = _TYPES[v.type]
         description = v.description            # the unit is the XML's (master.fmu writes it)
         start = case.get(v.name, v.start)
+        slave._start_values[v.name] = start
+        setter = {"setter": setters[v.name]} if v.name in setters else {}
         if v.causality == "parameter":
             setattr(slave, v.name, start)
             slave.register_variable(kind(v.name, causality=Fmi2Causality.parameter,
-                                         variability=Fmi2Variability.fixed, description=description))
+                                         variability=Fmi2Variability.fixed, description=description, **setter))
         elif v.causality == "input":
             setattr(slave, v.name, start)
-            slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description))
+            slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description,
+                                         **setter))
         else:
             extra = {"variability": Fmi2Variability.discrete} if v.type in ("Integer", "Boolean") else {}
             if v.name in getters:

@@ -7,14 +7,17 @@ the suffix ``_k``); the static start against each pantograph's head, given by th
 port; the monitored span; the folder where every dropper's force is written at terminate. Failures
 are logged and refused through the FMI status (do_step returns fmi2Discard), never raised.
 
-Communication points are measured from the experiment's start time."""
+The inputs of a contact port that is not used (``pantographs`` says how many are) take only their
+start value: another one set once initialized is refused by the setter (fmi2Error), and one set
+before is refused at ``fmi2ExitInitializationMode``, when the count is known. Communication points
+are measured from the experiment's start time."""
 import warnings
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from fmu_common import SlaveStateMixin, register_unit
-from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, WireSignals, port_name
+from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, PORT_INPUTS, WireSignals, port_name
 from models.presets import load_preset
 
 _DEFAULT = load_preset(str(CATENARY["preset"].start))
@@ -43,7 +46,31 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         getters["uplift_nearest_support"] = lambda: self._output("uplift_nearest_support")
         for i in range(N_MONITORED):
             getters[f"dropper_force_{i + 1}"] = lambda i=i: self._dropper_force(i)
-        register_unit(self, CATENARY, getters)
+        setters = {port_name(name, port): lambda value, name=name, port=port: self._set_port_input(name, port, value)
+                   for port in range(1, CONTACT_PORTS) for name in PORT_INPUTS}
+        register_unit(self, CATENARY, getters, setters)
+
+    # ---- contact ports --------------------------------------------------------------------------
+    def _ports_used(self):
+        """How many contact ports are used, and why (for messages)."""
+        given = int(self.pantographs)
+        why = f"pantographs = {given}" if given else f"pantographs = 0: the preset's train.pantographs = {self._count}"
+        return f"this catenary uses {self._count} of its {CONTACT_PORTS} contact ports ({why})"
+
+    def _unused_input(self, name, port, value):
+        """Whether ``value`` of input ``name`` of contact port ``port`` (0-based) is refused: a port
+        not used takes only the input's start value (hosts may write it to every input)."""
+        return port >= self._count and value != self._start_values.get(port_name(name, port), 0.0)
+
+    def _set_port_input(self, name, port, value):
+        """The setter of a port input: once initialized (the count known), a value on a port not used
+        is refused with a logged error (fmi2Error) and not kept."""
+        variable = port_name(name, port)
+        if self._slave is not None and self._unused_input(name, port, value):
+            self.log(f"{variable} = {value!r} refused: contact port {port + 1} is not used; {self._ports_used()}",
+                     Fmi2Status.error)
+            return
+        setattr(self, variable, value)
 
     # ---- helpers --------------------------------------------------------------------------------
     def _output(self, name):
@@ -115,6 +142,11 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             if count and count != preset.train.pantographs:
                 preset = preset.replace(**{"train.pantographs": count})
             self._count = preset.train.pantographs
+            unused = [f"{port_name(name, port)} = {getattr(self, port_name(name, port))!r}"
+                      for port in range(self._count, CONTACT_PORTS) for name in PORT_INPUTS
+                      if self._unused_input(name, port, getattr(self, port_name(name, port)))]
+            if unused:
+                raise ValueError(f"{', '.join(unused)} set on contact ports not used; {self._ports_used()}")
             heads = self._heads(preset) if self.static_start else None
             with warnings.catch_warnings(record=True) as caught:   # e.g. the numpy step instead of the compiled one
                 warnings.simplefilter("always")

@@ -531,6 +531,43 @@ def test_bad_typed_parameters_are_refused_naming_them(fmus):
 
 # ---- edges of the FMI contract ---------------------------------------------------------------
 
+def test_inputs_on_an_unused_contact_port_are_refused(fmus, tmp_path):
+    """With one pantograph, a non-zero input of contact port 2 (or 3, 4) set after initialization
+    is fmi2Error with the reason (the variable, the ports used), and is not kept; its start value 0
+    (which hosts write to every input) is accepted; the instance steps on. One set before the
+    count is known is refused by fmi2ExitInitializationMode. With two pantographs port 2 takes
+    any value."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 50.0, "position_2": 0.0, "contact_force_4": 0.0})
+        for name, value in (("contact_force_2", 100.0), ("position_2", 30.0), ("position_4", -1.0)):
+            with pytest.raises(FmuError) as err:
+                fmu.set(**{name: value})
+            assert err.value.status == 3
+            assert f"{name} = {value!r} refused" in fmu.messages[-1]
+            assert "uses 1 of its 4 contact ports" in fmu.messages[-1] and "pantographs = 0" in fmu.messages[-1]
+        assert fmu.get_reals(["contact_force_2", "position_2"]) == [0.0, 0.0]     # not kept
+        fmu.set(position_2=0.0, contact_force_2=0.0, contact_force=120.0)          # the start value: accepted
+        fmu.do_step(0.0, h)
+        assert np.isfinite(fmu.get_reals(["wire_height"])[0])
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"preset": str(path)}, {"position": 50.0, "contact_force_3": 5.0})
+        assert err.value.status == 3
+        assert "contact_force_3 = 5.0 set on contact ports not used" in " ".join(fmu.messages)
+    two = short_line(**{"simulation.start_position": 60.0, "train.pantographs": 2, "train.spacing": 30.0})
+    path2 = _preset_file(tmp_path, two, "two.toml")
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path2)}, {"position": 60.0, "position_2": 30.0})
+        fmu.set(position_2=30.0, contact_force_2=100.0, contact_force=100.0)
+        fmu.do_step(0.0, h)
+        with pytest.raises(FmuError):
+            fmu.set(position_3=10.0)
+        assert "uses 2 of its 4 contact ports" in fmu.messages[-1]
+
+
 def _setup_at(fmu, start_time, parameters, inputs=None):
     """setupExperiment at ``start_time``, then the parameters and inputs, initialization."""
     fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start_time)

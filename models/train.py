@@ -25,6 +25,8 @@ if TYPE_CHECKING:
 
 #: the most pantographs a train takes (the catenary FMU has four contact ports)
 MAX_PANTOGRAPHS = 4
+#: the plausible gap between consecutive pantographs, m (``spacing``; the vehicle FMU's offsets too)
+MIN_SPACING, MAX_SPACING = 1.0, 5000.0
 
 
 @dataclass(frozen=True)
@@ -50,9 +52,9 @@ class TrainParams:
             raise ParameterError("spacing", list(self.spacing), f"needs {n - 1} values, one per gap between "
                                  f"{n} pantographs (or one value for all)")
         if not isinstance(self.spacing, tuple):
-            check_plausible("spacing", self.spacing, 1.0, 5000.0, "m")
+            check_plausible("spacing", self.spacing, MIN_SPACING, MAX_SPACING, "m")
         for i, gap in enumerate(gaps):
-            check_plausible(f"spacing[{i}]", gap, 1.0, 5000.0, "m")
+            check_plausible(f"spacing[{i}]", gap, MIN_SPACING, MAX_SPACING, "m")
         if self.trailing and n > 1 and len(self.trailing) != n - 1:
             raise ParameterError("trailing", f"{len(self.trailing)} tables",
                                  f"needs {n - 1} pantograph tables, one per trailing pantograph (or none)")

@@ -5,7 +5,9 @@ models.interface.VEHICLE. The outputs are computed when read, from the parameter
 the communication point measured from the experiment's start time (the end of the last step, 0
 before the first: the leading pantograph is at ``start_position`` at the start time, and the roof
 motion's time 0 is the start time): an importer that reads them during initialization, before this
-FMU's own initialization ends, gets the right start values."""
+FMU's own initialization ends, gets the right start values. The parameters are checked at
+initialization like a preset's (a speed from 0 to the presets' highest, a position on a plausible
+line, offsets from 0 to the presets' widest spacing per gap)."""
 import math
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
@@ -13,6 +15,9 @@ from pythonfmu.enums import Fmi2Status
 
 from fmu_common import ExperimentMixin, register_unit
 from models.interface import CONTACT_PORTS, VEHICLE, port_name
+
+#: the farthest plausible position along a line, m: farther than any line the catenary models
+MAX_POSITION = 100_000.0
 
 
 class PantocatVehicle(ExperimentMixin, Fmi2Slave):
@@ -62,14 +67,26 @@ class PantocatVehicle(ExperimentMixin, Fmi2Slave):
             return math.nan, math.nan
         return (0.0, 0.0) if roof is None else tuple(roof.base(self._time, port))
 
+    def _check_parameters(self):
+        """Raise ParameterError naming the first parameter out of its range (see the module)."""
+        from models.params import check_non_negative, check_plausible
+        from models.presets.preset import MAX_SPEED_KMH
+        from models.train import MAX_SPACING
+        check_non_negative("start_position", self.start_position)
+        check_plausible("start_position", self.start_position, 0.0, MAX_POSITION, "m")
+        check_non_negative("speed", self.speed)
+        check_plausible("speed", self.speed, 0.0, MAX_SPEED_KMH / 3.6, f"m/s ({MAX_SPEED_KMH:g} km/h)")
+        for k in range(1, CONTACT_PORTS):
+            name = f"offset_{k + 1}"
+            check_non_negative(name, self._offset(k))
+            check_plausible(name, self._offset(k), 0.0, k * MAX_SPACING, "m")
+
     def exit_initialization_mode(self):
         try:
             count = int(self.pantographs)
             if not 1 <= count <= CONTACT_PORTS:
                 raise ValueError(f"pantographs = {count}: must lie in [1, {CONTACT_PORTS}]")
-            values = [self.start_position, self.speed, *(self._offset(k) for k in range(CONTACT_PORTS))]
-            if not all(math.isfinite(v) for v in values):
-                raise ValueError(f"start_position, speed and offsets must be finite, got {values}")
+            self._check_parameters()
             self._roof_motion()
             self._time = 0.0
         except Exception as err:

@@ -28,6 +28,8 @@ from models.train import TrainParams
 _PACKAGE = "models.presets"      # where the *.toml files are
 #: share of the contact wire's wave speed above which a run is warned about
 WAVE_SPEED_SHARE = 0.7
+#: the highest plausible train speed, km/h (``simulation.speed_kmh``; the vehicle FMU's too)
+MAX_SPEED_KMH = 1000.0
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ class SimulationParams:
     def __post_init__(self) -> None:
         check_dropper_model(self.dropper_model)
         check_positive("speed_kmh", self.speed_kmh)
-        check_plausible("speed_kmh", self.speed_kmh, 0.0, 1000.0, "km/h")
+        check_plausible("speed_kmh", self.speed_kmh, 0.0, MAX_SPEED_KMH, "km/h")
         if self.duration is not None:
             check_positive("duration", self.duration)
         check_range("time_step", self.time_step, 1e-6, 0.05)

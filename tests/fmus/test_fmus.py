@@ -616,3 +616,24 @@ def test_an_experiment_that_starts_at_10_s_steps_from_10_s(fmus, tmp_path):
                 with pytest.raises(FmuError) as err:
                     fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start, stop)
                 assert err.value.status == 3 and "fmi2SetupExperiment" in fmu.messages[-1]
+
+
+@pytest.mark.parametrize("parameters, expected", [
+    ({"start_position": -1e6}, "start_position = -1000000.0: must be >= 0"),
+    ({"start_position": 1e9}, "start_position = 1000000000.0: outside the plausible range"),
+    ({"speed": -100.0}, "speed = -100.0: must be >= 0"),
+    ({"speed": 300.0}, "speed = 300.0: outside the plausible range 0–277.778 m/s (1000 km/h)"),
+    ({"pantographs": 2, "offset_2": -5.0}, "offset_2 = -5.0: must be >= 0"),
+    ({"pantographs": 3, "offset_3": 2e4}, "offset_3 = 20000.0: outside the plausible range 0–10000 m"),
+])
+def test_the_vehicle_fmu_refuses_implausible_parameters(fmus, parameters, expected):
+    """Checked at initialization like a preset's: fmi2Error from fmi2ExitInitializationMode, the
+    parameter and its value named; a valid set initializes."""
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"start_position": 10.0, "speed": 20.0, **parameters})
+        assert err.value.status == 3 and expected in " ".join(fmu.messages), fmu.messages
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        fmu.setup({"start_position": 10.0, "speed": 0.0, "pantographs": 4, "offset_2": 20.0, "offset_3": 40.0,
+                   "offset_4": 60.0})
+        assert fmu.get_reals(["position_4"]) == [-50.0]

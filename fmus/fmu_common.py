@@ -5,7 +5,9 @@ serialized with pickle. No method lets an exception escape into the FMI layer (p
 into fmi2Fatal)."""
 import json
 import math
+import os
 import pickle
+import sys
 import traceback
 from pathlib import Path
 
@@ -28,6 +30,36 @@ def case_start_values(slave):
     return json.loads(path.read_text(encoding="utf-8"))
 
 
+#: the physics package as this module imports it: ``models``, inside the FMUs ``pantocat_models``
+PACKAGE = Unit.__module__.partition(".")[0]
+
+
+def reach_resources(resources) -> None:
+    """Make the physics package of this instance's ``resources`` reachable to the package already
+    imported: its folder, and each imported subpackage's, is added to that (sub)package's
+    ``__path__`` where missing. All pythonfmu FMUs in a process share one interpreter, so the
+    package is imported once, from the first instance's extraction; a host that removes that
+    folder when the instance is freed would leave the lazy imports of the others (a submodule not
+    imported yet) looking in a removed folder. Called at instantiation and again where the slaves
+    import lazily (initialization, terminate); never raises."""
+    if not resources:
+        return
+    try:
+        root = Path(resources)
+        prefix = PACKAGE + "."
+        for name, module in list(sys.modules.items()):
+            if name != PACKAGE and not name.startswith(prefix):
+                continue
+            path = getattr(module, "__path__", None)
+            if not isinstance(path, list):
+                continue
+            folder = str(root.joinpath(*name.split(".")))
+            if folder not in path and os.path.isdir(folder):
+                path.append(folder)
+    except Exception:           # noqa: BLE001 - nothing here may reach the FMI layer
+        pass
+
+
 def register_unit(slave, unit: Unit, getters=None, setters=None):
     """Register every variable of ``unit`` on ``slave``, in the declaration's order, each starting
     at its start value (a case FMU's from its resources, :func:`case_start_values`; all kept in
@@ -37,6 +69,7 @@ def register_unit(slave, unit: Unit, getters=None, setters=None):
     which the FMUs' own binary answers with fmi2Error) where given."""
     getters = getters or {}
     setters = setters or {}
+    reach_resources(getattr(slave, "resources", None))
     try:
         case = case_start_values(slave)
     except (OSError, ValueError) as err:

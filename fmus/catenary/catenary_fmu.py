@@ -16,7 +16,7 @@ import warnings
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit
+from fmu_common import SlaveStateMixin, reach_resources, register_unit
 from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, PORT_INPUTS, WireSignals, port_name
 from models.presets import load_preset
 
@@ -128,6 +128,7 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
 
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
+        reach_resources(self.resources)
         try:
             from models.catenary.compiled import KernelsUnavailable
             from models.coupling.case import apply_typed, typed_parameters
@@ -182,6 +183,7 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
 
     def terminate(self):
         super().terminate()
+        reach_resources(self.resources)
         try:
             if self._slave is not None and self.results_folder:
                 self._slave.write_fields(self.results_folder)

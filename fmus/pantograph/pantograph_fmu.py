@@ -11,7 +11,7 @@ refused, never raised. Communication points are measured from the experiment's s
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit
+from fmu_common import SlaveStateMixin, reach_resources, register_unit
 from models.interface import PANTOGRAPH, record_names
 from models.presets import load_preset
 
@@ -42,6 +42,7 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
                             self.base_displacement, self.base_velocity, self.speed)
 
     def exit_initialization_mode(self):
+        reach_resources(self.resources)
         try:
             from models.coupling.slaves import PantographSlave
             from models.interface import BaseMotion, PantographInputs

@@ -13,7 +13,7 @@ import math
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import ExperimentMixin, register_unit
+from fmu_common import ExperimentMixin, reach_resources, register_unit
 from models.interface import CONTACT_PORTS, VEHICLE, port_name
 
 #: the farthest plausible position along a line, m: farther than any line the catenary models
@@ -82,6 +82,7 @@ class PantocatVehicle(ExperimentMixin, Fmi2Slave):
             check_plausible(name, self._offset(k), 0.0, k * MAX_SPACING, "m")
 
     def exit_initialization_mode(self):
+        reach_resources(self.resources)
         try:
             count = int(self.pantographs)
             if not 1 <= count <= CONTACT_PORTS:

@@ -3,6 +3,7 @@ files, and its TOML writer."""
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -296,9 +297,24 @@ def parse_overrides(text: str) -> dict[str, Any]:
     return out
 
 
+def _shipped() -> Any:
+    """The folder of the shipped presets (a Traversable): the package's own, or, where that folder
+    is gone, the first other folder of the package's ``__path__`` that exists (inside the FMUs,
+    each instance's extraction is added there, see fmus/fmu_common.py ``reach_resources``: a host
+    may remove the extraction the package was first imported from)."""
+    folder = resources.files(_PACKAGE)
+    if folder.is_dir():
+        return folder
+    package = importlib.import_module(_PACKAGE)
+    for entry in getattr(package, "__path__", ()):
+        if Path(entry).is_dir():
+            return Path(entry)
+    return folder
+
+
 def available_presets() -> list[str]:
     """Names of the presets shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files(_PACKAGE).iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in _shipped().iterdir() if p.name.endswith(".toml"))
 
 
 #: how a preset given as its TOML text (not a name or a path) is named in errors
@@ -330,7 +346,7 @@ def preset_text(name_or_path: str | Path) -> str:
     names = available_presets()
     if text_source not in names:
         raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
-    return resources.files(_PACKAGE).joinpath(text_source + ".toml").read_text(encoding="utf-8")
+    return _shipped().joinpath(text_source + ".toml").read_text(encoding="utf-8")
 
 
 def load_preset(name_or_path: str | Path) -> Preset:

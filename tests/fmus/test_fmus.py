@@ -1,7 +1,9 @@
 """The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
 save/restore, several instances, refused inputs, and the coupled co-simulation against the
 monolithic solver."""
+import json
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -637,3 +639,58 @@ def test_the_vehicle_fmu_refuses_implausible_parameters(fmus, parameters, expect
         fmu.setup({"start_position": 10.0, "speed": 0.0, "pantographs": 4, "offset_2": 20.0, "offset_3": 40.0,
                    "offset_4": 60.0})
         assert fmu.get_reals(["position_4"]) == [-50.0]
+
+
+TWO_EXTRACTIONS = '''
+import json, shutil, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, folders, preset, order = sys.argv[1], sys.argv[2:4], sys.argv[4], sys.argv[5]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+def instance(folder, name):
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu, unzipdir=folder),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
+    return slave
+first = instance(folders[0], "first")                   # imports as little as it can: instantiated only
+second = instance(folders[1], "second") if order == "together" else None
+first.freeInstance()
+shutil.rmtree(folders[0])
+if second is None:
+    second = instance(folders[1], "second")
+second.setupExperiment(startTime=0.0)
+second.enterInitializationMode()
+second.setString([vr["preset"], vr["overrides"]], [preset, "simulation.start_position = 50.0"])
+second.setReal([vr["position"]], [50.0])
+second.exitInitializationMode()
+heights = []
+for n in range(5):
+    second.setReal([vr["contact_force"]], [100.0])
+    second.doStep(n * 5e-4, 5e-4)
+    heights.append(second.getReal([vr["wire_height"]])[0])
+second.terminate()
+second.freeInstance()
+print(json.dumps(heights))
+'''
+
+
+@pytest.mark.parametrize("order", ["together", "one after the other"])
+def test_a_second_extraction_runs_after_the_first_is_removed(fmus, tmp_path, order):
+    """Two instances of the catenary FMU, each from its own extraction, in one fresh Python: the
+    first only instantiated (the bundled package imported from its folder, its submodules not yet),
+    then freed and its folder removed; the second (instantiated before or after that) initializes
+    from a shipped preset by name and steps: the package reaches its own folder."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    for name in ("en50318-2002", str(path)):
+        folders = [tmp_path / "a", tmp_path / "b"]
+        proc = subprocess.run([sys.executable, "-c", TWO_EXTRACTIONS, str(fmus["PantocatCatenary"]),
+                               *map(str, folders), name, order],
+                              capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                              env={"PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+        heights = np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+        assert heights.shape == (5,) and np.all(np.isfinite(heights)) and np.any(heights != 0.0)
+        assert not folders[0].exists()
+        shutil.rmtree(folders[1], ignore_errors=True)

@@ -6,21 +6,27 @@
  *   - in a Python host (fmpy, libcosimpy) the host's interpreter is used;
  *   - in any other host libpython is loaded with its symbols global, so that the extension
  *     modules the FMU imports (numpy, scipy) find them: PANTOCAT_PYTHON_LIB names the library,
- *     by default the one of the interpreter that built the FMU.
+ *     by default the one of the interpreter that built the FMU; PANTOCAT_PYTHON names the python
+ *     whose environment is used (default: the one that built the FMU), and must be an executable
+ *     file (a path, or a name found on PATH): Python started from a program that does not exist
+ *     would silently find another installation.
  * Nothing needs LD_PRELOAD. Failures to load are logged through the host's logger.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <errno.h>
 #include <limits.h>
 #include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "fmi2Functions.h"
 
-#include "config.h" /* PANTOCAT_MODEL_IDENTIFIER, PANTOCAT_PYTHON_LIB */
+#include "config.h" /* PANTOCAT_MODEL_IDENTIFIER, PANTOCAT_PYTHON_EXE, PANTOCAT_PYTHON_LIB */
 
 #define FUNCTIONS(X)                                                                            \
     X(fmi2SetDebugLogging) X(fmi2Instantiate) X(fmi2FreeInstance) X(fmi2SetupExperiment)          \
@@ -55,6 +61,51 @@ static void report(const fmi2CallbackFunctions *functions, fmi2String instance, 
                       escaped);
 }
 
+/* Why `path` is no executable file (NULL: it is one). */
+static const char *not_executable(const char *path) {
+    struct stat st;
+    if (stat(path, &st) != 0) return strerror(errno);
+    if (!S_ISREG(st.st_mode)) return "not a file";
+    if (access(path, X_OK) != 0) return "not executable";
+    return NULL;
+}
+
+/* Why the python named `exe` cannot be used (NULL: it can): a path must be an executable file, a
+ * bare name must be one on PATH (as Python itself would look it up). */
+static const char *python_problem(const char *exe) {
+    if (strchr(exe, '/') != NULL) return not_executable(exe);
+    const char *path = getenv("PATH");
+    char candidate[PATH_MAX];
+    for (const char *p = path ? path : ""; *p;) {
+        const char *end = strchr(p, ':');
+        size_t n = end ? (size_t)(end - p) : strlen(p);
+        if (n > 0 && (size_t)snprintf(candidate, sizeof candidate, "%.*s/%s", (int)n, p, exe) < sizeof candidate &&
+            not_executable(candidate) == NULL)
+            return NULL;
+        p += n + (end != NULL);
+    }
+    return "no executable of that name on PATH";
+}
+
+/* The Python of a host without one: PANTOCAT_PYTHON (default: the one that built the FMU) must
+ * exist, else Python would start from whatever installation it finds instead. */
+static int check_python(const fmi2CallbackFunctions *functions, fmi2String instance) {
+    const char *exe = getenv("PANTOCAT_PYTHON");
+    int given = exe != NULL && *exe != '\0';
+    if (!given) exe = PANTOCAT_PYTHON_EXE;
+    const char *problem = python_problem(exe);
+    if (problem == NULL) return 1;
+    if (given)
+        report(functions, instance, "%s: PANTOCAT_PYTHON = %s: %s; set PANTOCAT_PYTHON to the python of an "
+               "environment with numpy and scipy (and PANTOCAT_PYTHON_LIB to its libpython)",
+               PANTOCAT_MODEL_IDENTIFIER, exe, problem);
+    else
+        report(functions, instance, "%s: the python it was built with, %s, cannot be used (%s); set "
+               "PANTOCAT_PYTHON to the python of an environment with numpy and scipy (and PANTOCAT_PYTHON_LIB "
+               "to its libpython)", PANTOCAT_MODEL_IDENTIFIER, exe, problem);
+    return 0;
+}
+
 static int load(const fmi2CallbackFunctions *functions, fmi2String instance) {
     pthread_mutex_lock(&load_lock);
     if (loaded) {
@@ -62,12 +113,17 @@ static int load(const fmi2CallbackFunctions *functions, fmi2String instance) {
         return 1;
     }
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") == NULL) {
+        if (!check_python(functions, instance)) {
+            pthread_mutex_unlock(&load_lock);
+            return 0;
+        }
         const char *lib = getenv("PANTOCAT_PYTHON_LIB");
-        if (lib == NULL || *lib == '\0') lib = PANTOCAT_PYTHON_LIB;
+        int given = lib != NULL && *lib != '\0';
+        if (!given) lib = PANTOCAT_PYTHON_LIB;
         if (dlopen(lib, RTLD_NOW | RTLD_GLOBAL) == NULL) {
-            report(functions, instance, "%s: cannot load the Python library %s (%s); set PANTOCAT_PYTHON_LIB "
+            report(functions, instance, "%s: cannot load the Python library %s%s (%s); set PANTOCAT_PYTHON_LIB "
                    "to the libpython of an environment with numpy and scipy, and PANTOCAT_PYTHON to its python",
-                   PANTOCAT_MODEL_IDENTIFIER, lib, dlerror());
+                   PANTOCAT_MODEL_IDENTIFIER, given ? "PANTOCAT_PYTHON_LIB = " : "", lib, dlerror());
             pthread_mutex_unlock(&load_lock);
             return 0;
         }

@@ -428,10 +428,38 @@ def test_a_c_host_is_told_when_python_cannot_be_found(fmus, tmp_path):
     preset_path.write_text(preset.to_toml())
     script = tmp_path / "c.txt"
     script.write_text(_script(fmus, tmp_path / "x", preset, preset_path, 0.01))
-    env = dict(os.environ, PANTOCAT_PYTHON_LIB=str(tmp_path / "nowhere" / "libpython3.so"))
+    lib = tmp_path / "nowhere" / "libpython3.so"
+    env = dict(os.environ, PANTOCAT_PYTHON_LIB=str(lib))
     proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 2
-    assert "cannot load the Python library" in proc.stderr and "PANTOCAT_PYTHON_LIB" in proc.stderr
+    assert "cannot load the Python library" in proc.stderr and f"PANTOCAT_PYTHON_LIB = {lib}" in proc.stderr
+
+
+def test_a_c_host_is_refused_a_python_that_is_not_there(fmus, tmp_path):
+    """PANTOCAT_PYTHON naming no file, a file that is not executable, a folder, or a name not on
+    PATH: fmi2Instantiate fails with the variable and the path logged (no other Python is started
+    in its place); the default (the python that built the FMUs) still runs."""
+    exe = _chost(tmp_path)
+    preset = short_line()
+    preset_path = tmp_path / "line.toml"
+    preset_path.write_text(preset.to_toml())
+    script = tmp_path / "c.txt"
+    script.write_text(_script(fmus, tmp_path / "x", preset, preset_path, 0.002))
+    plain = tmp_path / "python3"
+    plain.write_text("not a program")                          # not executable
+    base = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
+                                                             "PANTOCAT_PYTHON", "PANTOCAT_PYTHON_LIB")}
+    for python, reason in ((tmp_path / "nowhere" / "python", "No such file or directory"),
+                           (plain, "not executable"), (tmp_path, "not a file"),
+                           ("no-such-python-anywhere", "no executable of that name on PATH")):
+        proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600,
+                              env=dict(base, PANTOCAT_PYTHON=str(python)))
+        assert proc.returncode == 2, proc.stderr[-2000:]
+        assert f"PANTOCAT_PYTHON = {python}: {reason}" in proc.stderr, proc.stderr[-2000:]
+        assert "fmi2Instantiate of catenary failed" in proc.stderr
+    proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600,
+                          env=dict(base, PANTOCAT_PYTHON=sys.executable))
+    assert proc.returncode == 0, proc.stderr[-2000:]
 
 
 def test_stock_binary_fallback_is_explicit(tmp_path, monkeypatch):

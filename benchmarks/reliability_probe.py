@@ -1,12 +1,12 @@
 """Reliability probe: bad or unusual inputs to every subcommand, and to the FMUs through fmpy; each
 beside what a user should get and what happened.
 
-    python -m benchmarks.reliability_probe [--json probe.json]
+    python -m benchmarks.reliability_probe [--json probe.json] [--fmu-only]
 
 A CLI input passes when the exit status is the expected one, the expected text is on stderr (a
 user mistake: one line, no traceback) and no file of the user's changed. An FMU probe passes when
 the FMI call that met the problem returned the expected status. Prints the markdown table of
-docs/reliability.md.
+docs/reliability.md (``--fmu-only``: the FMU probes alone).
 """
 from __future__ import annotations
 
@@ -175,7 +175,11 @@ FMU_PROBES = [
     FmuProbe("overrides not TOML", "fmu.setup({'overrides': 'a = = 1'}, {})", expected="fmi2Error"),
     FmuProbe("override out of range", "fmu.setup({'overrides': 'catenary.contact_wire.tension = -1.0'}, {})",
              expected="fmi2Error"),
-    FmuProbe("static start without a head", "fmu.setup({'static_start': True}, {})", expected="fmi2Error"),
+    FmuProbe("static start with a head given in part", "fmu.setup({'static_start': True, 'head_free_height': 0.2}, "
+             "{})", expected="fmi2Error"),
+    FmuProbe("static start, the heads from the preset (head parameters 0)",
+             f"fmu.setup({{**{CAT!r}, 'static_start': True}}, {{'position': 50.0}}); fmu.do_step(0.0, 5e-4)",
+             expected="OK"),
     FmuProbe("monitor span 0", "fmu.setup({'monitor_span': 0}, {})", expected="fmi2Error"),
     FmuProbe("contact force -500 N", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force=-500.0); "
              "fmu.do_step(0.0, 5e-4)"),
@@ -189,7 +193,47 @@ FMU_PROBES = [
              "fmu.do_step(0.0, 5e-4)"),
     FmuProbe("communication point jump 0 -> 3 s", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.do_step(3.0, 5e-4)"),
     FmuProbe("step not a multiple of the time step", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
-             "fmu.do_step(0.0, 7e-4)"),
+             "fmu.do_step(0.0, 7e-4)", expected="fmi2Error"),
+    FmuProbe("contact force on an unused port (one pantograph) after initialization",
+             f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.set(contact_force_2=100.0)", expected="fmi2Error"),
+    FmuProbe("position on an unused port set during initialization",
+             f"fmu.setup({CAT!r}, {{'position': 50.0, 'position_2': 30.0}})", expected="fmi2Error"),
+    FmuProbe("0 (the start value) on every unused port", f"fmu.setup({CAT!r}, {{'position': 50.0}}); "
+             "fmu.set(position_2=0.0, contact_force_2=0.0, position_4=0.0, contact_force=100.0); "
+             "fmu.do_step(0.0, 5e-4)", expected="OK"),
+    FmuProbe("experiment starting at 10 s, steps from 10 s",
+             "fmu.call('setupExperiment', fmu.slave.setupExperiment, None, 10.0)\n"
+             "fmu.call('enterInitializationMode', fmu.slave.enterInitializationMode)\n"
+             f"fmu.set(**{CAT!r}, position=50.0)\n"
+             "fmu.call('exitInitializationMode', fmu.slave.exitInitializationMode)\n"
+             "for n in range(3):\n    fmu.set(contact_force=100.0); fmu.do_step(10.0 + n * 5e-4, 5e-4)",
+             expected="OK"),
+    FmuProbe("start time NaN", "fmu.call('setupExperiment', fmu.slave.setupExperiment, None, float('nan'))",
+             expected="fmi2Error"),
+    FmuProbe("numba cannot be imported (exitInitializationMode's status, the message)",
+             "assert 'numba' not in sys.modules\nsys.modules['numba'] = None\n"
+             "fmu.call('setupExperiment', fmu.slave.setupExperiment, None, 0.0)\n"
+             "fmu.call('enterInitializationMode', fmu.slave.enterInitializationMode)\n"
+             f"fmu.set(**{CAT!r}, position=50.0)\n"
+             "status = fmu.slave.fmi2ExitInitializationMode(fmu.slave.component)\n"
+             "assert status == 0, f'exitInitializationMode returned {status}'\n"
+             "assert any(m.startswith('[0]') and 'numpy step' in m for m in fmu.messages), fmu.messages\n"
+             "fmu.set(contact_force=100.0); fmu.do_step(0.0, 5e-4)", expected="OK"),
+    FmuProbe("a second extraction after the first is freed and its folder removed",
+             "import os\nother = FmuInstance(sys.argv[1], 'second').__enter__()\nfmu.close()\n"
+             "assert not os.path.exists(fmu._dir)\n"
+             f"other.setup({CAT!r}, {{'position': 50.0}}); other.set(contact_force=100.0); "
+             "other.do_step(0.0, 5e-4); other.close()", expected="OK"),
+    FmuProbe("a non-Python host (fmusim) with PANTOCAT_PYTHON naming no file",
+             "import os, subprocess\nfrom tests.hosts import locate_fmusim\nexe = locate_fmusim()\n"
+             "if isinstance(exe, str):\n    sys.exit(f'no fmusim here: {exe}')\n"
+             "env = {k: v for k, v in os.environ.items() if k != 'PYTHONPATH'}\n"
+             "env['PANTOCAT_PYTHON'] = '/nowhere/bin/python'\n"
+             "proc = subprocess.run([str(exe), '--interface-type', 'cs', '--stop-time', '0.01', sys.argv[1]], "
+             "capture_output=True, text=True, env=env, timeout=120)\n"
+             "said = [line for line in (proc.stdout + proc.stderr).splitlines() if 'PANTOCAT_PYTHON = ' in line]\n"
+             "if proc.returncode != 0 and said:\n    raise RuntimeError('fmi2Instantiate failed: ' + said[0])",
+             expected="refused"),
     FmuProbe("doStep after terminate", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.slave.terminate(); "
              "fmu._terminated = True; fmu.do_step(0.0, 5e-4)", expected="fmi2Error"),
     FmuProbe("negative step size", f"fmu.setup({CAT!r}, {{'position': 50.0}}); fmu.do_step(0.0, -5e-4)",
@@ -233,6 +277,18 @@ FMU_PROBES = [
              "fmu.do_step(0.0, 1e-3)", unit="PantocatPantograph", expected="fmi2Error"),
     FmuProbe("vehicle: NaN speed", "fmu.setup({'speed': float('nan')}, {}); fmu.do_step(0.0, 1e-3)",
              unit="PantocatVehicle", expected="fmi2Error"),
+    FmuProbe("vehicle: start position -1e6 m", "fmu.setup({'start_position': -1e6}, {})", unit="PantocatVehicle",
+             expected="fmi2Error"),
+    FmuProbe("vehicle: speed -100 m/s", "fmu.setup({'speed': -100.0}, {})", unit="PantocatVehicle",
+             expected="fmi2Error"),
+    FmuProbe("vehicle: offset_2 -5 m", "fmu.setup({'pantographs': 2, 'offset_2': -5.0}, {})", unit="PantocatVehicle",
+             expected="fmi2Error"),
+    FmuProbe("vehicle: experiment starting at 10 s", "fmu.call('setupExperiment', fmu.slave.setupExperiment, None, "
+             "10.0); fmu.call('enterInitializationMode', fmu.slave.enterInitializationMode); "
+             "fmu.set(start_position=100.0, speed=10.0); "
+             "fmu.call('exitInitializationMode', fmu.slave.exitInitializationMode); fmu.do_step(10.0, 1.0); "
+             "assert fmu.get_reals(['position']) == [110.0], fmu.get_reals(['position'])",
+             unit="PantocatVehicle", expected="OK"),
 ]
 
 FMU_DRIVER = """
@@ -319,24 +375,29 @@ def _print_table(rows: list[dict[str, Any]], first: str, second: str, *, code: b
 
 def main() -> int:
     ap = parser(__doc__)
+    ap.add_argument("--fmu-only", action="store_true", help="run the FMU probes only (not the command-line inputs)")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix="pantocat-probe-") as tmp:
         folder = Path(tmp)
-        names = _setup(folder)
-        for probe in PROBES:
-            rows.append(run_probe(probe, names, folder))
-            print(("ok  " if rows[-1]["ok"] else "FAIL") + f" {rows[-1]['input']}: {rows[-1]['observed']}",
-                  file=sys.stderr, flush=True)
+        if not args.fmu_only:
+            names = _setup(folder)
+            for probe in PROBES:
+                rows.append(run_probe(probe, names, folder))
+                print(("ok  " if rows[-1]["ok"] else "FAIL") + f" {rows[-1]['input']}: {rows[-1]['observed']}",
+                      file=sys.stderr, flush=True)
         from master.fmu import build_fmus
         build = folder / "fmus"
         build_fmus(build)
-        fmu_rows = [run_fmu_probe(probe, build) for probe in FMU_PROBES]
-        for r in fmu_rows:
+        fmu_rows = []
+        for probe in FMU_PROBES:
+            fmu_rows.append(run_fmu_probe(probe, build))
+            r = fmu_rows[-1]
             print(("ok  " if r["ok"] else "FAIL") + f" {r['input']}: {r['observed']}", file=sys.stderr, flush=True)
     n_ok = sum(r["ok"] for r in rows)
-    print(f"{n_ok} of {len(rows)} command-line inputs handled as expected\n")
-    _print_table(rows, "input (`python -m master …`)", "expected", code=True)
+    if not args.fmu_only:
+        print(f"{n_ok} of {len(rows)} command-line inputs handled as expected\n")
+        _print_table(rows, "input (`python -m master …`)", "expected", code=True)
     n_fmu = sum(r["ok"] for r in fmu_rows)
     print(f"\n{n_fmu} of {len(fmu_rows)} FMU probes (through fmpy) answered with the expected status\n")
     _print_table(fmu_rows, "FMU probe", "expected status", code=False)

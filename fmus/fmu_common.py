@@ -4,6 +4,9 @@ which holds the registered variables plus the whole internal state of the slave 
 serialized as plain data (:mod:`models.coupling.state_codec`, never a pickle). No method lets an
 exception escape into the FMI layer (pythonfmu turns one into fmi2Fatal)."""
 import json
+import math
+import os
+import sys
 import traceback
 import types
 from pathlib import Path
@@ -29,28 +32,66 @@ def case_start_values(slave):
     return json.loads(path.read_text(encoding="utf-8"))
 
 
-def register_unit(slave, unit: Unit, getters=None):
+#: the physics package as this module imports it: ``models``, inside the FMUs ``pantocat_models``
+PACKAGE = Unit.__module__.partition(".")[0]
+
+
+def reach_resources(resources) -> None:
+    """Make the physics package of this instance's ``resources`` reachable to the package already
+    imported: its folder, and each imported subpackage's, is added to that (sub)package's
+    ``__path__`` where missing. All pythonfmu FMUs in a process share one interpreter, so the
+    package is imported once, from the first instance's extraction; a host that removes that
+    folder when the instance is freed would leave the lazy imports of the others (a submodule not
+    imported yet) looking in a removed folder. Called at instantiation and again where the slaves
+    import lazily (initialization, terminate); never raises."""
+    if not resources:
+        return
+    try:
+        root = Path(resources)
+        prefix = PACKAGE + "."
+        for name, module in list(sys.modules.items()):
+            if name != PACKAGE and not name.startswith(prefix):
+                continue
+            path = getattr(module, "__path__", None)
+            if not isinstance(path, list):
+                continue
+            folder = str(root.joinpath(*name.split(".")))
+            if folder not in path and os.path.isdir(folder):
+                path.append(folder)
+    except Exception:           # noqa: BLE001 - nothing here may reach the FMI layer
+        pass
+
+
+def register_unit(slave, unit: Unit, getters=None, setters=None):
     """Register every variable of ``unit`` on ``slave``, in the declaration's order, each starting
-    at its start value (a case FMU's from its resources, :func:`case_start_values`). Outputs in
-    ``getters`` (name -> callable) are computed when read (no
-    setter: nothing to restore); the others are attributes of the slave."""
+    at its start value (a case FMU's from its resources, :func:`case_start_values`; all kept in
+    ``slave._start_values`` by name). Outputs in ``getters`` (name -> callable) are computed when
+    read (no setter: nothing to restore); the others are attributes of the slave, set through
+    ``setters`` (name -> callable taking the value; it may refuse a value by logging an error,
+    which the FMUs' own binary answers with fmi2Error) where given."""
     getters = getters or {}
+    setters = setters or {}
+    reach_resources(getattr(slave, "resources", None))
     try:
         case = case_start_values(slave)
     except (OSError, ValueError) as err:
         case = {}
         slave._failed = f"the case of this FMU ({CASE_FILE}) cannot be read: {err}"
+    slave._start_values = {}
     for v in unit.variables:
         kind = _TYPES[v.type]
         description = v.description            # the unit is the XML's (master.fmu writes it)
         start = case.get(v.name, v.start)
+        slave._start_values[v.name] = start
+        setter = {"setter": setters[v.name]} if v.name in setters else {}
         if v.causality == "parameter":
             setattr(slave, v.name, start)
             slave.register_variable(kind(v.name, causality=Fmi2Causality.parameter,
-                                         variability=Fmi2Variability.fixed, description=description))
+                                         variability=Fmi2Variability.fixed, description=description, **setter))
         elif v.causality == "input":
             setattr(slave, v.name, start)
-            slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description))
+            slave.register_variable(kind(v.name, causality=Fmi2Causality.input, description=description,
+                                         **setter))
         else:
             extra = {"variability": Fmi2Variability.discrete} if v.type in ("Integer", "Boolean") else {}
             if v.name in getters:
@@ -150,7 +191,34 @@ def _model_identifier(slave_or_class):
     return (slave_or_class if isinstance(slave_or_class, type) else type(slave_or_class)).__name__
 
 
-class SlaveStateMixin(StateBytesMixin):
+class ExperimentMixin:
+    """The experiment's start time for an ``Fmi2Slave`` (``self._start_time``, 0 until
+    ``fmi2SetupExperiment``): the slaves count their time from 0, and a communication point is
+    measured from the start time (:meth:`_elapsed`)."""
+
+    #: status used to log a failure (set by the wrapper to ``Fmi2Status.error``)
+    error_status = None
+    _start_time = 0.0
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        """Keep the start time; refuse one that is not a finite number, or a stop time before it
+        (logged with error status, returns False: fmi2Error)."""
+        if not isinstance(start_time, (int, float)) or not math.isfinite(start_time):
+            self.log(f"fmi2SetupExperiment: start time {start_time!r} s: must be a finite number", self.error_status)
+            return False
+        if stop_time is not None and not stop_time >= start_time:
+            self.log(f"fmi2SetupExperiment: stop time {stop_time!r} s before the start time {start_time!r} s",
+                     self.error_status)
+            return False
+        self._start_time = float(start_time)
+        return None
+
+    def _elapsed(self, current_time):
+        """``current_time`` (a communication point, s) measured from the experiment's start time."""
+        return current_time - self._start_time
+
+
+class SlaveStateMixin(StateBytesMixin, ExperimentMixin):
     """FMU state get/set/serialize for an ``Fmi2Slave`` whose model lives in ``self._slave``.
 
     ``self._failed`` marks an instance that cannot step at all (failed initialization or state
@@ -193,12 +261,13 @@ class SlaveStateMixin(StateBytesMixin):
 
     def _check_step(self, current_time, step_size):
         """The reason to refuse a step that FMI 2.0 does not allow, or None: after terminate, or at a
-        communication point other than where the last step ended."""
+        communication point other than where the last step ended (the slave's time from the
+        experiment's start time)."""
         if getattr(self, "_terminated", False):
             return "doStep after terminate"
         if self._slave is None:
             return None
-        now = self._slave.time
+        now = self._start_time + self._slave.time
         if abs(current_time - now) > 1e-9 * max(1.0, abs(now)):
             return f"communication point {current_time!r} s: the instance is at {now!r} s"
         return None

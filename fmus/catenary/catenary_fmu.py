@@ -5,14 +5,19 @@ Parameters: a preset (or TOML file) and ``overrides`` (``name = value`` TOML lin
 the number of contact ports used (one per pantograph: port 1 has the plain variable names, port k
 the suffix ``_k``); the static start against each pantograph's head, given by three parameters per
 port; the monitored span; the folder where every dropper's force is written at terminate. Failures
-are logged and refused through the FMI status (do_step returns fmi2Discard), never raised."""
+are logged and refused through the FMI status (do_step returns fmi2Discard), never raised.
+
+The inputs of a contact port that is not used (``pantographs`` says how many are) take only their
+start value: another one set once initialized is refused by the setter (fmi2Error), and one set
+before is refused at ``fmi2ExitInitializationMode``, when the count is known. Communication points
+are measured from the experiment's start time."""
 import warnings
 
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit
-from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, WireSignals, port_name
+from fmu_common import SlaveStateMixin, reach_resources, register_unit
+from models.interface import CATENARY, CONTACT_PORTS, HEAD_PARAMETERS, N_MONITORED, PORT_INPUTS, WireSignals, port_name
 from models.presets import load_preset
 
 _DEFAULT = load_preset(str(CATENARY["preset"].start))
@@ -41,7 +46,31 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
         getters["uplift_nearest_support"] = lambda: self._output("uplift_nearest_support")
         for i in range(N_MONITORED):
             getters[f"dropper_force_{i + 1}"] = lambda i=i: self._dropper_force(i)
-        register_unit(self, CATENARY, getters)
+        setters = {port_name(name, port): lambda value, name=name, port=port: self._set_port_input(name, port, value)
+                   for port in range(1, CONTACT_PORTS) for name in PORT_INPUTS}
+        register_unit(self, CATENARY, getters, setters)
+
+    # ---- contact ports --------------------------------------------------------------------------
+    def _ports_used(self):
+        """How many contact ports are used, and why (for messages)."""
+        given = int(self.pantographs)
+        why = f"pantographs = {given}" if given else f"pantographs = 0: the preset's train.pantographs = {self._count}"
+        return f"this catenary uses {self._count} of its {CONTACT_PORTS} contact ports ({why})"
+
+    def _unused_input(self, name, port, value):
+        """Whether ``value`` of input ``name`` of contact port ``port`` (0-based) is refused: a port
+        not used takes only the input's start value (hosts may write it to every input)."""
+        return port >= self._count and value != self._start_values.get(port_name(name, port), 0.0)
+
+    def _set_port_input(self, name, port, value):
+        """The setter of a port input: once initialized (the count known), a value on a port not used
+        is refused with a logged error (fmi2Error) and not kept."""
+        variable = port_name(name, port)
+        if self._slave is not None and self._unused_input(name, port, value):
+            self.log(f"{variable} = {value!r} refused: contact port {port + 1} is not used; {self._ports_used()}",
+                     Fmi2Status.error)
+            return
+        setattr(self, variable, value)
 
     # ---- helpers --------------------------------------------------------------------------------
     def _output(self, name):
@@ -99,7 +128,9 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
 
     # ---- FMI callbacks --------------------------------------------------------------------------
     def exit_initialization_mode(self):
+        reach_resources(self.resources)
         try:
+            from models.catenary.compiled import KernelsUnavailable
             from models.coupling.case import apply_typed, typed_parameters
             from models.coupling.slaves import CatenarySlave
             from models.interface import CatenaryInputs
@@ -112,12 +143,18 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
             if count and count != preset.train.pantographs:
                 preset = preset.replace(**{"train.pantographs": count})
             self._count = preset.train.pantographs
+            unused = [f"{port_name(name, port)} = {getattr(self, port_name(name, port))!r}"
+                      for port in range(self._count, CONTACT_PORTS) for name in PORT_INPUTS
+                      if self._unused_input(name, port, getattr(self, port_name(name, port)))]
+            if unused:
+                raise ValueError(f"{', '.join(unused)} set on contact ports not used; {self._ports_used()}")
             heads = self._heads(preset) if self.static_start else None
             with warnings.catch_warnings(record=True) as caught:   # e.g. the numpy step instead of the compiled one
                 warnings.simplefilter("always")
                 self._slave = CatenarySlave(preset, monitor_span=int(self.monitor_span))
-            for warning in caught:
-                self.log(str(warning.message), Fmi2Status.warning)
+            for warning in caught:      # the compiled step missing is information: the numpy step is the reference
+                info = issubclass(warning.category, KernelsUnavailable)
+                self.log(str(warning.message), Fmi2Status.ok if info else Fmi2Status.warning)
             forces = self._slave.initialize(positions=preset.start_positions(), speed=self.speed, heads=heads)
             for port in range(self._count):
                 setattr(self, port_name("contact_force", port), float(forces[port]))
@@ -146,6 +183,7 @@ class PantocatCatenary(SlaveStateMixin, Fmi2Slave):
 
     def terminate(self):
         super().terminate()
+        reach_resources(self.resources)
         try:
             if self._slave is not None and self.results_folder:
                 self._slave.write_fields(self.results_folder)

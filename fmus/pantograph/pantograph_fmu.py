@@ -6,12 +6,12 @@ Parameters: a preset (or TOML file) whose pantograph table (the ``index``-th of 
 time step are used,
 ``overrides`` (``name = value`` TOML lines by dotted name), and the wire height to start against
 (``start_wire_height`` when ``use_start_wire_height``, else the input). Failures are logged and
-refused, never raised.
+refused, never raised. Communication points are measured from the experiment's start time.
 """
 from pythonfmu import DefaultExperiment, Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
-from fmu_common import SlaveStateMixin, register_unit
+from fmu_common import SlaveStateMixin, reach_resources, register_unit
 from models.interface import PANTOGRAPH, record_names
 from models.presets import load_preset
 
@@ -42,6 +42,7 @@ class PantocatPantograph(SlaveStateMixin, Fmi2Slave):
                             self.base_displacement, self.base_velocity, self.speed)
 
     def exit_initialization_mode(self):
+        reach_resources(self.resources)
         try:
             from models.coupling.slaves import PantographSlave
             from models.interface import BaseMotion, PantographInputs

@@ -3,6 +3,7 @@ files, and its TOML writer."""
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -29,6 +30,8 @@ from models.train import TrainParams
 _PACKAGE = "models.presets"      # where the *.toml files are
 #: share of the contact wire's wave speed above which a run is warned about
 WAVE_SPEED_SHARE = 0.7
+#: the highest plausible train speed, km/h (``simulation.speed_kmh``; the vehicle FMU's too)
+MAX_SPEED_KMH = 1000.0
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,7 @@ class SimulationParams:
     def __post_init__(self) -> None:
         check_dropper_model(self.dropper_model)
         check_positive("speed_kmh", self.speed_kmh)
-        check_plausible("speed_kmh", self.speed_kmh, 0.0, 1000.0, "km/h")
+        check_plausible("speed_kmh", self.speed_kmh, 0.0, MAX_SPEED_KMH, "km/h")
         if self.duration is not None:
             check_positive("duration", self.duration)
         check_range("time_step", self.time_step, 1e-6, 0.05)
@@ -298,9 +301,24 @@ def parse_overrides(text: str) -> dict[str, Any]:
     return out
 
 
+def _shipped() -> Any:
+    """The folder of the shipped presets (a Traversable): the package's own, or, where that folder
+    is gone, the first other folder of the package's ``__path__`` that exists (inside the FMUs,
+    each instance's extraction is added there, see fmus/fmu_common.py ``reach_resources``: a host
+    may remove the extraction the package was first imported from)."""
+    folder = resources.files(_PACKAGE)
+    if folder.is_dir():
+        return folder
+    package = importlib.import_module(_PACKAGE)
+    for entry in getattr(package, "__path__", ()):
+        if Path(entry).is_dir():
+            return Path(entry)
+    return folder
+
+
 def available_presets() -> list[str]:
     """Names of the presets shipped with the package."""
-    return sorted(p.name[:-5] for p in resources.files(_PACKAGE).iterdir() if p.name.endswith(".toml"))
+    return sorted(p.name[:-5] for p in _shipped().iterdir() if p.name.endswith(".toml"))
 
 
 #: how a preset given as its TOML text (not a name or a path) is named in errors
@@ -332,7 +350,7 @@ def preset_text(name_or_path: str | Path) -> str:
     names = available_presets()
     if text_source not in names:
         raise ParameterError("preset", text_source, f"unknown preset (available: {', '.join(names)})")
-    return resources.files(_PACKAGE).joinpath(text_source + ".toml").read_text(encoding="utf-8")
+    return _shipped().joinpath(text_source + ".toml").read_text(encoding="utf-8")
 
 
 def load_preset(name_or_path: str | Path) -> Preset:

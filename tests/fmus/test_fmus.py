@@ -1,6 +1,9 @@
 """The FMUs through fmpy: validation, each FMU alone against analytic or core results, state
 save/restore, several instances, refused inputs, and the coupled co-simulation against the
 monolithic solver."""
+import json
+import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -14,7 +17,7 @@ from master.fmu import FmuError, FmuInstance, build_fmus
 from models.catenary.model import CatenaryModel
 from models.catenary.reference import newton_piecewise
 from models.coupling.monolithic import MonolithicSolver
-from models.interface import BaseMotion, CatenaryInputs, PantographInputs
+from models.interface import BaseMotion, CatenaryInputs, PantographInputs, WireSignals
 from models.pantograph.model import PantographModel
 from tests.helpers import CASE, ROOT, short_line
 
@@ -447,10 +450,17 @@ def test_an_unequal_irregular_stitched_line_through_the_fmus_matches_monolithic(
 
 HOST_WITHOUT_NUMBA = '''
 import sys
-sys.modules["numba"] = None                     # numba missing in this host
+sys.modules["numba"] = None                     # numba missing in this host: `import numba` fails
+try:
+    import numba
+except ImportError:
+    print("numba import fails")
 from master.fmu import FmuInstance
 with FmuInstance({fmu!r}, "cat") as fmu:
-    fmu.setup({{"preset": "en50318-2002"}})
+    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, 0.0)
+    fmu.call("enterInitializationMode", fmu.slave.enterInitializationMode)
+    fmu.set(preset="en50318-2002", overrides="simulation.start_position = 50.0", position=50.0)
+    print("exitInitializationMode", fmu.slave.fmi2ExitInitializationMode(fmu.slave.component))
     fmu.set(contact_force=100.0)
     fmu.do_step(0.0, 5e-4)
     print("wire", fmu.get_reals(["wire_height"])[0])
@@ -460,14 +470,22 @@ with FmuInstance({fmu!r}, "cat") as fmu:
 
 
 def test_the_catenary_fmu_without_numba_logs_it_and_steps(fmus, tmp_path):
-    """Where numba cannot be imported, the catenary FMU says so through the FMI logger (a warning)
-    and runs the numpy step."""
+    """Where numba cannot be imported (an import of it fails, as in a Python without it), the
+    catenary FMU says so through the FMI logger as information (status OK: fmusim and
+    fmu-manipulation-toolbox containers stop on a warning) and runs the numpy step:
+    fmi2ExitInitializationMode returns fmi2OK."""
     code = HOST_WITHOUT_NUMBA.format(fmu=str(fmus["PantocatCatenary"]))
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    env = {k: v for k, v in os.environ.items() if k != "PANTOCAT_NUMBA"}       # numba not switched off: missing
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT,
+                          env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in proc.stdout.splitlines())
-    warned = [line for line in proc.stdout.splitlines() if line.startswith("message") and "numpy step" in line]
-    assert warned and "[1]" in warned[0], proc.stdout[-2000:]
+    lines = proc.stdout.splitlines()
+    assert "numba import fails" in lines
+    assert "exitInitializationMode 0" in lines, proc.stdout[-2000:]
+    assert any(line.startswith("wire") and np.isfinite(float(line.split()[1])) for line in lines)
+    told = [line for line in lines if line.startswith("message") and "numpy step" in line]
+    assert told and "[0]" in told[0] and "numba" in told[0], proc.stdout[-2000:]
+    assert not any(line.startswith("message [1]") for line in lines), proc.stdout[-2000:]
 
 
 def _master_run(fmus, preset, catenary: dict, pantograph: dict):
@@ -511,3 +529,168 @@ def test_bad_typed_parameters_are_refused_naming_them(fmus):
         with pytest.raises(FmuError) as err:
             fmu.setup({"static_uplift": -1.0}, {"wire_height": 0.0})
         assert "static_uplift" in str(err.value)
+
+
+# ---- edges of the FMI contract ---------------------------------------------------------------
+
+def test_inputs_on_an_unused_contact_port_are_refused(fmus, tmp_path):
+    """With one pantograph, a non-zero input of contact port 2 (or 3, 4) set after initialization
+    is fmi2Error with the reason (the variable, the ports used), and is not kept; its start value 0
+    (which hosts write to every input) is accepted; the instance steps on. One set before the
+    count is known is refused by fmi2ExitInitializationMode. With two pantographs port 2 takes
+    any value."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path)}, {"position": 50.0, "position_2": 0.0, "contact_force_4": 0.0})
+        for name, value in (("contact_force_2", 100.0), ("position_2", 30.0), ("position_4", -1.0)):
+            with pytest.raises(FmuError) as err:
+                fmu.set(**{name: value})
+            assert err.value.status == 3
+            assert f"{name} = {value!r} refused" in fmu.messages[-1]
+            assert "uses 1 of its 4 contact ports" in fmu.messages[-1] and "pantographs = 0" in fmu.messages[-1]
+        assert fmu.get_reals(["contact_force_2", "position_2"]) == [0.0, 0.0]     # not kept
+        fmu.set(position_2=0.0, contact_force_2=0.0, contact_force=120.0)          # the start value: accepted
+        fmu.do_step(0.0, h)
+        assert np.isfinite(fmu.get_reals(["wire_height"])[0])
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"preset": str(path)}, {"position": 50.0, "contact_force_3": 5.0})
+        assert err.value.status == 3
+        assert "contact_force_3 = 5.0 set on contact ports not used" in " ".join(fmu.messages)
+    two = short_line(**{"simulation.start_position": 60.0, "train.pantographs": 2, "train.spacing": 30.0})
+    path2 = _preset_file(tmp_path, two, "two.toml")
+    with FmuInstance(fmus["PantocatCatenary"], "cat") as fmu:
+        fmu.setup({"preset": str(path2)}, {"position": 60.0, "position_2": 30.0})
+        fmu.set(position_2=30.0, contact_force_2=100.0, contact_force=100.0)
+        fmu.do_step(0.0, h)
+        with pytest.raises(FmuError):
+            fmu.set(position_3=10.0)
+        assert "uses 2 of its 4 contact ports" in fmu.messages[-1]
+
+
+def _setup_at(fmu, start_time, parameters, inputs=None):
+    """setupExperiment at ``start_time``, then the parameters and inputs, initialization."""
+    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start_time)
+    fmu.call("enterInitializationMode", fmu.slave.enterInitializationMode)
+    fmu.set(**parameters, **(inputs or {}))
+    fmu.call("exitInitializationMode", fmu.slave.exitInitializationMode)
+
+
+def test_an_experiment_that_starts_at_10_s_steps_from_10_s(fmus, tmp_path):
+    """fmi2SetupExperiment(startTime = 10 s): communication points are measured from the start time,
+    so the catenary and the pantograph step from 10 s exactly as they step from 0 otherwise (a
+    point of 0 s is then refused), and the vehicle is at its start position at 10 s. A start time
+    that is not a number, or a stop time before it, is refused with fmi2Error."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    h = preset.simulation.time_step
+    runs = {}
+    for t0 in (0.0, 10.0):
+        with FmuInstance(fmus["PantocatCatenary"], "cat") as c, FmuInstance(fmus["PantocatPantograph"], "pan") as p:
+            _setup_at(c, t0, {"preset": str(path)}, {"position": 50.0, "speed": 20.0})
+            wire = dict(zip(WireSignals._fields, c.get_reals(list(WireSignals._fields))))
+            _setup_at(p, t0, {"preset": str(path)}, {**wire, "speed": 20.0})
+            rows = []
+            for n in range(40):                          # Gauss–Seidel: the pantograph, then the catenary
+                t = t0 + n * h
+                p.set(**dict(zip(WireSignals._fields, c.get_reals(list(WireSignals._fields)))))
+                p.do_step(t, h)
+                c.set(position=50.0 + 20.0 * n * h, contact_force=p.get_reals(["contact_force"])[0])
+                c.do_step(t, h)
+                rows.append(c.get_reals(["wire_height"]) + p.get_reals(["contact_force", "head_height"]))
+            runs[t0] = rows
+            if t0:
+                with pytest.raises(FmuError) as err:
+                    c.do_step(0.0, h)
+                assert err.value.status == 2 and "communication point 0.0 s" in c.messages[-1]
+    assert runs[10.0] == runs[0.0]
+    assert 50.0 < np.mean([r[1] for r in runs[0.0]]) < 500.0              # a pressed pantograph
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as v:
+        _setup_at(v, 10.0, {"start_position": 100.0, "speed": 10.0, "pantographs": 2, "offset_2": 50.0})
+        assert v.get_reals(["position", "position_2"]) == [100.0, 50.0]
+        v.do_step(10.0, 1.0)
+        assert v.get_reals(["position", "position_2"]) == [110.0, 60.0]
+    for unit in ("PantocatCatenary", "PantocatVehicle"):
+        for start, stop in ((float("nan"), None), (10.0, 5.0)):
+            with FmuInstance(fmus[unit], "x") as fmu:
+                with pytest.raises(FmuError) as err:
+                    fmu.call("setupExperiment", fmu.slave.setupExperiment, None, start, stop)
+                assert err.value.status == 3 and "fmi2SetupExperiment" in fmu.messages[-1]
+
+
+@pytest.mark.parametrize("parameters, expected", [
+    ({"start_position": -1e6}, "start_position = -1000000.0: must be >= 0"),
+    ({"start_position": 1e9}, "start_position = 1000000000.0: outside the plausible range"),
+    ({"speed": -100.0}, "speed = -100.0: must be >= 0"),
+    ({"speed": 300.0}, "speed = 300.0: outside the plausible range 0–277.778 m/s (1000 km/h)"),
+    ({"pantographs": 2, "offset_2": -5.0}, "offset_2 = -5.0: must be >= 0"),
+    ({"pantographs": 3, "offset_3": 2e4}, "offset_3 = 20000.0: outside the plausible range 0–10000 m"),
+])
+def test_the_vehicle_fmu_refuses_implausible_parameters(fmus, parameters, expected):
+    """Checked at initialization like a preset's: fmi2Error from fmi2ExitInitializationMode, the
+    parameter and its value named; a valid set initializes."""
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        with pytest.raises(FmuError) as err:
+            fmu.setup({"start_position": 10.0, "speed": 20.0, **parameters})
+        assert err.value.status == 3 and expected in " ".join(fmu.messages), fmu.messages
+    with FmuInstance(fmus["PantocatVehicle"], "veh") as fmu:
+        fmu.setup({"start_position": 10.0, "speed": 0.0, "pantographs": 4, "offset_2": 20.0, "offset_3": 40.0,
+                   "offset_4": 60.0})
+        assert fmu.get_reals(["position_4"]) == [-50.0]
+
+
+TWO_EXTRACTIONS = '''
+import json, shutil, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu, folders, preset, order = sys.argv[1], sys.argv[2:4], sys.argv[4], sys.argv[5]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+def instance(folder, name):
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu, unzipdir=folder),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    slave.instantiate()
+    return slave
+first = instance(folders[0], "first")                   # imports as little as it can: instantiated only
+second = instance(folders[1], "second") if order == "together" else None
+first.freeInstance()
+shutil.rmtree(folders[0])
+if second is None:
+    second = instance(folders[1], "second")
+second.setupExperiment(startTime=0.0)
+second.enterInitializationMode()
+second.setString([vr["preset"], vr["overrides"]], [preset, "simulation.start_position = 50.0"])
+second.setReal([vr["position"]], [50.0])
+second.exitInitializationMode()
+heights = []
+for n in range(5):
+    second.setReal([vr["contact_force"]], [100.0])
+    second.doStep(n * 5e-4, 5e-4)
+    heights.append(second.getReal([vr["wire_height"]])[0])
+second.terminate()
+second.freeInstance()
+print(json.dumps(heights))
+'''
+
+
+@pytest.mark.parametrize("order", ["together", "one after the other"])
+def test_a_second_extraction_runs_after_the_first_is_removed(fmus, tmp_path, order):
+    """Two instances of the catenary FMU, each from its own extraction, in one fresh Python: the
+    first only instantiated (the bundled package imported from its folder, its submodules not yet),
+    then freed and its folder removed; the second (instantiated before or after that) initializes
+    from a shipped preset by name and steps: the package reaches its own folder."""
+    preset = short_line(**{"simulation.start_position": 50.0})
+    path = _preset_file(tmp_path, preset)
+    for name in ("en50318-2002", str(path)):
+        folders = [tmp_path / "a", tmp_path / "b"]
+        proc = subprocess.run([sys.executable, "-c", TWO_EXTRACTIONS, str(fmus["PantocatCatenary"]),
+                               *map(str, folders), name, order],
+                              capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                              env={"PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+        heights = np.array(json.loads(proc.stdout.strip().splitlines()[-1]))
+        assert heights.shape == (5,) and np.all(np.isfinite(heights)) and np.any(heights != 0.0)
+        assert not folders[0].exists()
+        shutil.rmtree(folders[1], ignore_errors=True)

@@ -428,10 +428,38 @@ def test_a_c_host_is_told_when_python_cannot_be_found(fmus, tmp_path):
     preset_path.write_text(preset.to_toml())
     script = tmp_path / "c.txt"
     script.write_text(_script(fmus, tmp_path / "x", preset, preset_path, 0.01))
-    env = dict(os.environ, PANTOCAT_PYTHON_LIB=str(tmp_path / "nowhere" / "libpython3.so"))
+    lib = tmp_path / "nowhere" / "libpython3.so"
+    env = dict(os.environ, PANTOCAT_PYTHON_LIB=str(lib))
     proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 2
-    assert "cannot load the Python library" in proc.stderr and "PANTOCAT_PYTHON_LIB" in proc.stderr
+    assert "cannot load the Python library" in proc.stderr and f"PANTOCAT_PYTHON_LIB = {lib}" in proc.stderr
+
+
+def test_a_c_host_is_refused_a_python_that_is_not_there(fmus, tmp_path):
+    """PANTOCAT_PYTHON naming no file, a file that is not executable, a folder, or a name not on
+    PATH: fmi2Instantiate fails with the variable and the path logged (no other Python is started
+    in its place); the default (the python that built the FMUs) still runs."""
+    exe = _chost(tmp_path)
+    preset = short_line()
+    preset_path = tmp_path / "line.toml"
+    preset_path.write_text(preset.to_toml())
+    script = tmp_path / "c.txt"
+    script.write_text(_script(fmus, tmp_path / "x", preset, preset_path, 0.002))
+    plain = tmp_path / "python3"
+    plain.write_text("not a program")                          # not executable
+    base = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME",
+                                                             "PANTOCAT_PYTHON", "PANTOCAT_PYTHON_LIB")}
+    for python, reason in ((tmp_path / "nowhere" / "python", "No such file or directory"),
+                           (plain, "not executable"), (tmp_path, "not a file"),
+                           ("no-such-python-anywhere", "no executable of that name on PATH")):
+        proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600,
+                              env=dict(base, PANTOCAT_PYTHON=str(python)))
+        assert proc.returncode == 2, proc.stderr[-2000:]
+        assert f"PANTOCAT_PYTHON = {python}: {reason}" in proc.stderr, proc.stderr[-2000:]
+        assert "fmi2Instantiate of catenary failed" in proc.stderr
+    proc = subprocess.run([str(exe), str(script)], capture_output=True, text=True, timeout=600,
+                          env=dict(base, PANTOCAT_PYTHON=sys.executable))
+    assert proc.returncode == 0, proc.stderr[-2000:]
 
 
 def test_stock_binary_fallback_is_explicit(tmp_path, monkeypatch):
@@ -456,6 +484,36 @@ def test_the_fmus_run_in_fmusim_without_ld_preload(fmus, tmp_path):
     proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.01", "--start-value", "preset", "nope",
                            str(fmus["PantocatCatenary"])], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode != 0 and "unknown preset" in proc.stdout + proc.stderr
+
+
+def test_fmusim_runs_the_catenary_without_numba_and_the_pantograph_from_10_s(fmus, line, tmp_path):
+    """In fmusim, which stops at a warning of fmi2ExitInitializationMode: a Python whose numba
+    cannot be imported (a package of that name raising ImportError first on PYTHONPATH) runs the
+    catenary, the missing kernels told with status OK; and an experiment from 10 s runs the
+    pantograph from 10 s (each step from the end of the last)."""
+    exe = str(fmusim())
+    hidden = tmp_path / "hidden" / "numba"
+    hidden.mkdir(parents=True)
+    (hidden / "__init__.py").write_text("raise ImportError('No module named numba (hidden by the test)')\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH", "PANTOCAT_NUMBA")}
+    out = tmp_path / "cat.csv"
+    proc = subprocess.run([exe, "--interface-type", "cs", "--stop-time", "0.005", "--output-interval", "5e-4",
+                           "--logging-on", "--log-level", "ok", "--start-value", "preset", str(line),
+                           "--output-file", str(out), str(fmus["PantocatCatenary"])],
+                          capture_output=True, text=True, timeout=300, env=dict(env, PYTHONPATH=str(hidden.parent)))
+    text = proc.stdout + proc.stderr
+    assert proc.returncode == 0, text[-3000:]
+    assert "[OK] compiled catenary kernels unavailable (ImportError: No module named numba" in text, text[-3000:]
+    assert "[Warning]" not in text
+    assert np.loadtxt(out, delimiter=",", skiprows=1).shape[0] == 11
+    out = tmp_path / "pan.csv"
+    proc = subprocess.run([exe, "--interface-type", "cs", "--start-time", "10", "--stop-time", "10.05",
+                           "--output-file", str(out), str(fmus["PantocatPantograph"])],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-3000:]
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert rows.shape[0] == 51 and rows[0, 0] == 10.0 and rows[-1, 0] == pytest.approx(10.05)
+    assert np.all(rows[:, 1] > 0)                                       # the head pressed up
 
 
 def test_reset_after_a_failed_initialization_gives_a_fresh_instance(fmus, line):

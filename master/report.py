@@ -63,8 +63,9 @@ def figures(res: ResultsFolder, out: Path, span: int) -> dict[str, Path]:
         ax.axhline(mean, color="C3", lw=0.8, ls="--", label=f"mean {mean:.1f} N")
         for edge in supports:
             ax.axvline(edge, color="0.85", lw=0.6, zorder=0)
-        ax.set(ylabel="contact force (N)", xlim=(0.0, float(supports[-1])),
-               ylim=_section_range(forces[:, k], positions[:, k], (p_lo, p_hi)))
+        ax.set(ylabel="contact force (N)", xlim=(0.0, float(supports[-1])))
+        _show_beyond(ax, positions[on, k], forces[on, k], _section_range(forces[:, k], positions[:, k], (p_lo, p_hi)),
+                     (p_lo, p_hi), "N")
         if count > 1:
             ax.set_title(f"{_which(pans[k])}: contact force along the line", fontsize=10)
         ax.legend(loc="upper right", fontsize=8)
@@ -163,6 +164,22 @@ def _section_range(force: np.ndarray, position: np.ndarray, section: tuple[float
     return min(0.0, low - pad), high + pad
 
 
+def _show_beyond(ax: Any, x: np.ndarray, y: np.ndarray, ylim: tuple[float, float], section: tuple[float, float],
+                 unit: str) -> None:
+    """Set ``ylim`` (the analysis section's range) and mark what lies beyond it, so that a plot
+    never hides its own extremes: the largest (smallest) value above (below) the axes, a triangle
+    at the edge, its value and place in the legend, "outside the analysis section" where it is.
+    Call before the legend."""
+    ax.set_ylim(*ylim)
+    for pick, edge, marker, word in ((np.argmax, ylim[1], "^", "largest"), (np.argmin, ylim[0], "v", "smallest")):
+        i = int(pick(y))
+        if not (y[i] > edge if marker == "^" else y[i] < edge):
+            continue
+        where = "" if section[0] <= x[i] <= section[1] else ", outside the analysis section"
+        ax.plot([x[i]], [edge], marker=marker, color="C3", ms=8, ls="none", clip_on=False, zorder=5,
+                label=f"{word} {y[i]:.0f} {unit} at {x[i]:.0f} m (off the axes{where})")
+
+
 def _contact_uplift(s: dict[str, np.ndarray]) -> np.ndarray:
     """The contact wire's rise at the leading pantograph above its static height there, m."""
     return s["wire_height"] - np.interp(s["position"], s["station_x"], s["contact_static_height"])
@@ -182,9 +199,10 @@ def contact_uplift(plt: Any, s: dict[str, np.ndarray], supports: np.ndarray, sec
     if sel.any():
         top = float(up[sel].max())
         ax.axhline(top, color="C3", lw=0.8, ls="--", label=f"largest in the section {top:.1f} mm")
-        ax.set_ylim(*_section_range(up, x, section))
     ax.set(xlabel="pantograph position (m)", ylabel="uplift (mm)", xlim=(0.0, float(supports[-1])),
            title="Contact wire uplift at the pantograph (above its static height there)")
+    if sel.any():
+        _show_beyond(ax, x[on], up[on], _section_range(up, x, section), section, "mm")
     ax.legend(loc="upper right", fontsize=8)
     return save_figure(fig, path, dpi=110)
 

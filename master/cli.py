@@ -13,6 +13,7 @@ from typing import Any, NoReturn
 
 from master import console
 from master.errors import RUN_FAILURES, USER_MISTAKES, UsageError
+from models.params import ParameterError
 
 EXIT_USAGE = 2
 BUILD_DIR_HELP = ("where the FMUs are built (default: build/fmus in a checkout, a per-user cache folder for an "
@@ -166,7 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=int, default=0,
                      help="extra coupling iterations per exchange, by FMU state rollback (default: 0)")
     run.add_argument("--build-dir", type=Path, help=BUILD_DIR_HELP)
-    run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>)")
+    run.add_argument("--out", type=Path, help="results folder (default: results/<preset>-<dropper>-<speed>, with "
+                                              "a digest of the case when it differs from the preset in more)")
     run.add_argument("--section", type=_section, metavar="START:END",
                      help="analysis section in m (default: the line without two spans at each end, "
                           "cut to the travelled part)")
@@ -294,7 +296,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.iterations < 0:
         raise UsageError(f"--iterations {args.iterations}: must be >= 0")
     options = _solver_options(args)
-    out = args.out or Path("results") / _case_name(preset)
+    out = args.out or Path("results") / _case_name(preset, args.preset)
     _check_build_dir(args.build_dir)
     from master.run import check_run
     check_run(preset, section=args.section)          # a mistake is the only line printed
@@ -432,12 +434,29 @@ def cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
-def _case_name(preset) -> str:
-    """``<preset>-<dropper>-<speed>[-<n>pan-<spacing>m]``: the default folder name of a case."""
+def _case_name(preset, preset_arg: str | None = None) -> str:
+    """``<preset>-<dropper>-<speed>[-<n>pan-<spacing>m]``: the default folder name of a case; with
+    ``preset_arg`` (the preset as given), a digest of the case is added when the case differs from
+    that preset in more than the name says (a time step, a ``--set``), so that another case never
+    replaces this one's folder."""
     sim, train = preset.simulation, preset.train
     gaps = sorted(set(train.gaps))
     spacing = "" if train.pantographs == 1 else f"-{train.pantographs}pan-{'-'.join(f'{g:g}' for g in gaps)}m"
-    return f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}{spacing}"
+    name = f"{preset.name}-{sim.dropper_model}-{sim.speed_kmh:g}{spacing}"
+    if preset_arg is None:
+        return name
+    from models.presets import load_preset
+    said = {"simulation.dropper_model": sim.dropper_model, "simulation.speed_kmh": sim.speed_kmh,
+            "train.pantographs": train.pantographs, "train.spacing": train.spacing,
+            "preset.name": preset.name}
+    try:
+        named = load_preset(preset_arg).replace(**said)
+    except (ParameterError, OSError, ValueError):
+        named = None
+    if named == preset:
+        return name
+    import hashlib
+    return f"{name}-{hashlib.sha1(preset.to_toml().encode('utf-8')).hexdigest()[:8]}"
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
@@ -451,7 +470,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     from master.case_fmus import build_case_fmus
     args.preset = args.preset or "seed-350"
     preset = _resolve_preset(args)
-    out = args.out or Path("build") / "case-fmus" / _case_name(preset)
+    out = args.out or Path("build") / "case-fmus" / _case_name(preset, args.preset)
     if args.force:
         build_fmus(DEFAULT_BUILD_DIR, force=True)
     sim = preset.simulation

@@ -236,3 +236,17 @@ def test_negative_option_values_are_judged_like_any_other(tmp_path):
     _one_line_error(_cli("run", "--monolithic", "--preset", str(case), "--speed", "-300", cwd=tmp_path),
                     "simulation.speed_kmh")
     assert os.listdir(tmp_path) == ["case.toml"]
+
+
+def test_another_case_never_replaces_a_default_results_folder(tmp_path):
+    """The default folder names the preset, dropper and speed; a case that differs in more (a time
+    step, a --set) gets its own folder, the same case the same one."""
+    case = _case(tmp_path)
+    runs = [[], ["--time-step", "0.00025"], ["--set", "catenary.contact_wire.tension=21000"], []]
+    for extra in runs:
+        proc = _cli("run", "--monolithic", "--preset", str(case), "--quiet", "--section", "60:100", *extra,
+                    cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    names = sorted(p.name for p in (tmp_path / "results").iterdir() if not p.name.startswith("."))
+    assert len(names) == 3 and names[0] == "en50318-2002-rod-300", names
+    assert all(n.startswith("en50318-2002-rod-300-") and len(n) == len("en50318-2002-rod-300-") + 8 for n in names[1:])

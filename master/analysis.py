@@ -2,7 +2,10 @@
 
 Contact force: low-pass filtered to 0–20 Hz (Butterworth, order 4, zero phase) before statistics;
 mean, σ, Fm ± 3σ, actual max and min over an *analysis section*; contact loss as the percentage of
-samples without contact in the unfiltered force there. Default section: the line without two
+samples without contact in the unfiltered force there (EN 50318's quantity), and an NQ-like proxy:
+the contact-loss intervals of the unfiltered force (consecutive samples with F ≤ 0) of at least
+:data:`ARC_MIN_DURATION` summed, in % of the running time over the section (NQ itself is measured
+arcing, EN 50317: arcs of at least 5 ms). Default section: the line without two
 spans at each end (one span on lines of fewer than six spans), where the pinned wire ends disturb
 the result, cut to the part the pantograph travelled; on lines of six spans or more it also begins
 :data:`RUN_IN_SPANS` spans after the pantograph's start, past the start-up transient, when a
@@ -26,6 +29,8 @@ if TYPE_CHECKING:
 
 CUTOFF_HZ = 20.0
 FILTER_ORDER = 4
+#: the shortest contact-loss interval the NQ-like proxy counts, s: EN 50317's shortest arc (5 ms)
+ARC_MIN_DURATION = 0.005
 #: a dropper counts as slack while its force is below this fraction of its static force
 SLACK_FRACTION = 1e-6
 
@@ -99,6 +104,25 @@ def run_warnings(preset: Preset, section: tuple[float, float] | None = None) -> 
     return out
 
 
+def loss_intervals(lost: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of True in the boolean array ``lost``: (first index, number of samples) each."""
+    edges = np.diff(np.concatenate(([0], lost.astype(np.int8), [0])))
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(int(a), int(b - a)) for a, b in zip(starts, stops)]
+
+
+def nq_proxy_pct(force: np.ndarray, sample_time: float, min_duration: float = ARC_MIN_DURATION) -> float:
+    """The NQ-like proxy of the raw contact force ``force`` (uniformly sampled every ``sample_time``
+    s): the contact-loss intervals (consecutive samples with F ≤ 0) lasting ``min_duration`` s or
+    more, summed and divided by the running time ``force.size · sample_time``, in %. An interval
+    of n samples lasts n·``sample_time``."""
+    if force.size == 0:
+        return 0.0
+    shortest = min_duration - 1e-6 * sample_time      # n·dt in floating point
+    lost = sum(n for _, n in loss_intervals(force <= 0.0) if n * sample_time >= shortest)
+    return float(100.0 * lost / force.size)
+
+
 def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray,
                        section: tuple[float, float], filtered: np.ndarray | None = None) -> dict[str, float]:
     """Statistics of the 0–20 Hz contact force within ``section`` (m) (see the module docstring);
@@ -112,7 +136,8 @@ def contact_statistics(time: np.ndarray, position: np.ndarray, force: np.ndarray
     mean, std = float(f.mean()), float(f.std())
     return {"mean": mean, "std": std, "stat_max": mean + 3 * std, "stat_min": mean - 3 * std,
             "max": float(f.max()), "min": float(f.min()),
-            "loss_pct": float(100.0 * np.mean(force[sel] <= 0.0))}
+            "loss_pct": float(100.0 * np.mean(force[sel] <= 0.0)),
+            "nq_proxy_pct": nq_proxy_pct(force[sel], float(time[1] - time[0]))}
 
 
 def span_statistics(time, position, force, span_length: float, n_spans: int,

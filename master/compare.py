@@ -13,6 +13,7 @@ import html
 from pathlib import Path
 from typing import Any
 
+from master.acceptance import verdict
 from master.analysis import CUTOFF_HZ, lowpass
 from master.files import OutputError, check_folder_out, staged_folder
 from master.html import LINE_STYLES, page, pyplot, save_figure, table
@@ -130,6 +131,9 @@ def _acceptance_rows(runs: list[ResultsFolder]) -> list[str]:
         blocks = res.summary.get("acceptance") or []
         if blocks:
             failed = [c["quantity"] for c in blocks[0]["checks"] if c["passed"] is False]
-            verdicts.append([label(res), "passes" if not failed else "FAILS: " + ", ".join(failed)])
+            if verdict(blocks[0]) == "not assessed":
+                verdicts.append([label(res), blocks[0].get("reason") or "not assessed"])
+            else:
+                verdicts.append([label(res), "passes" if not failed else "FAILS: " + ", ".join(failed)])
     return ["<h2>Acceptance</h2>", table(["run", "verdict (leading pantograph)"], verdicts)] if verdicts else []
 

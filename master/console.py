@@ -64,18 +64,27 @@ def sweep_progress(quiet: bool) -> Callable[[int, int, Any], None]:
 
 
 
+def format_value(value: float, unit: str) -> str:
+    """A check's value as the acceptance table shows it: percentages and ratios to three decimals."""
+    return f"{value:.3f}" if unit in ("%", "") else f"{value:.1f}"
+
+
 def acceptance_lines(summary: dict[str, Any]) -> list[str]:
     """The acceptance table of a run (summary.json's ``acceptance``), one line per check and
     pantograph; none for a summary written before it existed."""
+    from master.acceptance import verdict
     blocks = summary.get("acceptance") or []
     lines = []
     for block in blocks:
         which = "" if len(blocks) == 1 else (" (leading pantograph)" if block["pantograph"] == 1
                                              else f" (pantograph {block['pantograph']})")
-        lines.append(f"acceptance{which}: {'pass' if block['pass'] else 'FAILS'}")
+        word = verdict(block)
+        lines.append(f"acceptance{which}: {'FAILS' if word == 'fails' else word}"
+                     + (f" ({block['reason'].removeprefix('not assessed: ')})" if block.get("reason") else ""))
         for c in block["checks"]:
-            verdict = "n/a " if c["passed"] is None else ("pass" if c["passed"] else "FAIL")
-            lines.append(f"  {verdict}  {c['quantity']:<30} {c['value']:8.1f} {c['unit']:<3} {c['criterion']}")
+            mark = "n/a " if c["passed"] is None else ("pass" if c["passed"] else "FAIL")
+            lines.append(f"  {mark}  {c['quantity']:<30} {format_value(c['value'], c['unit']):>8} {c['unit']:<3} "
+                         f"{c['criterion']}")
     return lines
 
 
@@ -97,7 +106,8 @@ def format_summary(summary: dict[str, Any], out: Path) -> str:
         lines += [f"contact force 0-20 Hz over {lo:.0f}-{hi:.0f} m:",
                   f"  mean {cf['mean']:8.1f} N    std {cf['std']:7.1f} N",
                   f"  Fm+3s {cf['stat_max']:7.1f} N    Fm-3s {cf['stat_min']:7.1f} N",
-                  f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %",
+                  f"  max  {cf['max']:8.1f} N    min {cf['min']:8.1f} N    contact loss {cf['loss_pct']:.2f} %"
+                  + (f"    NQ-like proxy {cf['nq_proxy_pct']:.3f} %" if "nq_proxy_pct" in cf else ""),
                   "uplift at support, max " + (f"{1000 * summary['uplift_at_support_max']:.1f} mm"
                                                if summary["uplift_at_support_max"] is not None
                                                else "– (no support in the analysis section)")]
@@ -122,6 +132,8 @@ def format_summary(summary: dict[str, Any], out: Path) -> str:
                   row("Fm+3s (N)", stat("stat_max", ".1f")), row("Fm-3s (N)", stat("stat_min", ".1f")),
                   row("max (N)", stat("max", ".1f")), row("min (N)", stat("min", ".1f")),
                   row("contact loss (%)", stat("loss_pct", ".2f")),
+                  *([row("NQ-like proxy (%)", stat("nq_proxy_pct", ".3f"))]
+                    if all("nq_proxy_pct" in p["contact_force"] for p in pans) else []),
                   row("uplift, max (mm)", [uplift(p) for p in pans]),
                   "  (uplift: the largest at a support of the section during the pantograph's passage)"]
     lines += acceptance_lines(summary)

@@ -12,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from master.acceptance import verdict
 from master.analysis import CUTOFF_HZ, lowpass, pantograph_blocks
+from master.console import format_value
 from master.html import LINE_STYLES, page, pyplot, save_figure, table
 from master.results import ResultsFolder
 from models.params import ParameterError
@@ -337,16 +339,20 @@ def acceptance_html(summ: dict[str, Any]) -> list[str]:
               "the public literature quotes them; <i>n/a</i>: not assessed. Check the limits against the "
               "edition you design to.</p>")]
     for block in blocks:
-        verdict = "pass" if block["pass"] else "fail"
+        word = verdict(block)
+        cls, heading = {"pass": ("pass", "passes"), "fails": ("fail", "FAILS")}.get(word, ("na", "not assessed"))
         name = "" if len(blocks) == 1 else (" — leading pantograph" if block["pantograph"] == 1
                                             else f" — pantograph {block['pantograph']}")
-        parts.append(f"<h3><span class='{verdict}'>{'passes' if block['pass'] else 'FAILS'}</span>{name}</h3>")
+        parts.append(f"<h3><span class='{cls}'>{heading}</span>{name}</h3>")
+        if block.get("reason"):
+            parts.append(f"<p>{html.escape(block['reason'])}.</p>")
         rows = []
         for c in block["checks"]:
-            cls, word = (("na", "n/a") if c["passed"] is None else
+            cls, mark = (("na", "n/a") if c["passed"] is None else
                          ("pass", "pass") if c["passed"] else ("fail", "FAIL"))
-            rows.append(f"<tr><td>{html.escape(c['quantity'])}</td><td>{c['value']:.1f} {html.escape(c['unit'])}</td>"
-                        f"<td>{html.escape(c['criterion'])}</td><td class='{cls}'>{word}</td>"
+            rows.append(f"<tr><td>{html.escape(c['quantity'])}</td>"
+                        f"<td>{format_value(c['value'], c['unit'])} {html.escape(c['unit'])}</td>"
+                        f"<td>{html.escape(c['criterion'])}</td><td class='{cls}'>{mark}</td>"
                         f"<td class='left'>{html.escape(c['source'])}</td>"
                         f"<td class='left'>{html.escape(c['assumed'])}</td></tr>")
         parts.append("<table class='acceptance'><tr><th>quantity</th><th>value</th><th>criterion</th><th>result</th>"
@@ -393,13 +399,15 @@ def indicators_html(summ: dict[str, Any]) -> list[str]:
     if not ind:
         return []
     return ["<h2>Wave indicators</h2>",
-            table(["contact wire wave speed c (km/h)", "v / c", "Doppler factor α", "reflection coefficient r",
+            table(["contact wire wave speed c (km/h)", "v / c", "Doppler factor α", "reflection factor r at a dropper",
                    "amplification r / α"],
                   [[ind["wave_speed_kmh"], ind["speed_ratio"], ind["doppler_factor"], ind["reflection_coefficient"],
                     ind["amplification"]]]),
-            ("<p>c = √(T/ρ) of the contact wire; α = (c − v)/(c + v); r = (Z<sub>c</sub> − Z<sub>m</sub>)/"
-             "(Z<sub>c</sub> + Z<sub>m</sub>) with Z = √(T·ρ) of the contact and messenger wires. As v/c nears 0.7 "
-             "and r/α grows past about 1, σ and the loss of contact grow.</p>")]
+            ("<p>c = √(T/ρ) of the contact wire; α = (c − v)/(c + v); r = Z<sub>m</sub>/"
+             "(Z<sub>c</sub> + Z<sub>m</sub>) with Z = √(T·ρ) of the contact and messenger wires: the magnitude of "
+             "the reflection of a contact-wire wave at a dropper, where the messenger runs on both ways (the "
+             "dropper-junction factor of the literature, as quoted: check). As v/c nears 0.7 (EN 50119 asks "
+             "v &lt; 0.7·c) and r/α grows past about 1, σ and the loss of contact grow.</p>")]
 
 
 def write_validation_report(out: Path, results: dict[int, dict[str, Any]]) -> Path:

@@ -48,14 +48,17 @@ def summarize(result: RunResult, *, section: tuple[float, float] | None = None,
     line = result.preset.catenary.line
     stats = analyze(result.series(), line.span_length, line.n_spans, section, line_supports(line))
     sim = result.simulated_time
+    waves = indicators(result.preset)
     checks = acceptance(stats, speed_kmh=result.preset.simulation.speed_kmh,
-                        uplift_allowance=result.preset.catenary.supports.uplift_allowance)
+                        uplift_allowance=result.preset.catenary.supports.uplift_allowance,
+                        speed_ratio=waves["speed_ratio"],
+                        span_length=float(line.support_positions()[-1]) / line.n_spans)
     return {"version": SUMMARY_VERSION,
             "inputs": case_inputs(result, extra_inputs),
             "warnings": run_warnings(result.preset, section),
             **stats,
             "acceptance": checks,
-            "indicators": indicators(result.preset),
+            "indicators": waves,
             "timing": {"wall_s": result.wall_time, "simulated_s": sim,
                        "real_time_factor": result.wall_time / sim if sim > 0 else float("nan")}}
 

@@ -28,7 +28,8 @@ def test_cli_run_through_the_fmus(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["inputs"]["dropper_model"] == "beam"
     assert summary["inputs"]["solver"].startswith("co-simulation")
-    assert set(summary["contact_force"]) == {"mean", "std", "stat_max", "stat_min", "max", "min", "loss_pct"}
+    assert set(summary["contact_force"]) == {"mean", "std", "stat_max", "stat_min", "max", "min", "loss_pct",
+                                        "nq_proxy_pct"}
     assert len(summary["droppers"]) == 4 * 9
     assert 100.0 < summary["contact_force"]["mean"] < 300.0
     data = np.load(out / "timeseries.npz")

@@ -176,3 +176,23 @@ def test_a_run_too_short_for_the_run_in_is_warned_about():
     assert any("start-up transient" in w for w in run_warnings(short))
     assert not any("start-up transient" in w for w in run_warnings(short, (90.0, 130.0)))    # a section given
     assert not any("start-up transient" in w for w in run_warnings(load_preset("seed-350")))
+
+
+def test_the_nq_proxy_counts_only_contact_loss_intervals_of_5_ms_and_more():
+    from master.analysis import loss_intervals, nq_proxy_pct
+    dt = 0.001
+    t = np.arange(0.0, 2.0, dt)                                         # 2000 samples, 2 s
+    force = np.full(t.size, 120.0)
+    force[500:503] = 0.0                                                # a 3 ms loss: too short to count
+    force[1200:1207] = -1.0                                             # a 7 ms loss
+    assert loss_intervals(force <= 0.0) == [(500, 3), (1200, 7)]
+    assert nq_proxy_pct(force, dt) == pytest.approx(100.0 * 0.007 / 2.0)                 # 0.35 %
+    force[1700:1705] = 0.0                                              # 5 ms exactly counts
+    assert nq_proxy_pct(force, dt) == pytest.approx(100.0 * 0.012 / 2.0)
+    assert nq_proxy_pct(np.full(10, 50.0), dt) == 0.0
+    position = 100.0 * t                                                # 0-200 m
+    stats = contact_statistics(t, position, force, (0.0, 200.0))
+    assert stats["loss_pct"] == pytest.approx(100.0 * 15 / 2000)        # every sample of loss, EN 50318
+    assert stats["nq_proxy_pct"] == pytest.approx(100.0 * 12 / 2000)    # the 7 ms and 5 ms intervals only
+    half = contact_statistics(t, position, force, (100.0, 200.0))       # the section's own running time
+    assert half["nq_proxy_pct"] == pytest.approx(100.0 * 12 / np.count_nonzero(position >= 100.0))

@@ -40,8 +40,12 @@ def test_the_run_report_renders_with_every_figure(run_folder, tmp_path):
     assert seen["images"] == len(images) == 9
     for rel in images:
         assert _not_blank(run_folder / rel), rel
-    assert "Acceptance" in page and ("passes" in page or "FAILS" in page)
     summary = json.loads((run_folder / "summary.json").read_text())
+    block = summary["acceptance"][0]
+    heading = {"pass": "passes", "fails": "FAILS", "not assessed": "not assessed"}[block["verdict"]]
+    assert "Acceptance" in page and f">{heading}</span>" in page
+    assert block["verdict"] == "not assessed"                   # 60-127 m: 1.1 spans, too short for a verdict
+    assert "a verdict needs 2 spans" in page
     assert f"the largest contact force, {summary['contact_force']['max']:.1f} N" in page
     assert shot.stat().st_size > 50_000 and _not_blank(shot)
 

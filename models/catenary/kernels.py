@@ -237,7 +237,8 @@ def _element_forces_into(out: np.ndarray, x: np.ndarray, v: np.ndarray, dofs: np
 
 @jit
 def _predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, a_over_b: float, inv_b: float,
-            c_over_b: float, kd: int, end_dofs: np.ndarray, end_c: np.ndarray, pc: np.ndarray, lam: np.ndarray,
+            c_over_b: float, kd: int, end_dofs: np.ndarray, end_signs: np.ndarray, end_c: np.ndarray, pc: np.ndarray,
+            lam: np.ndarray,
             bl_dofs: np.ndarray, bl_signs: np.ndarray, af: float, load_dofs: np.ndarray, load_values: np.ndarray,
             bands: np.ndarray, unit: np.ndarray, inv_diag2: np.ndarray, nl_dofs: np.ndarray, nl_signs: np.ndarray,
             f0: np.ndarray,
@@ -247,8 +248,9 @@ def _predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, a_over_b: 
     solution with the known right-hand side r_n (the t_n share αf of the corrections and of the
     contact loads included), and the offsets q.
 
-    With K_eff = a·M + b·K + c_eff·C_end (C_end the dampers outside Rayleigh's C), r_n = M·ym +
-    K·yk + C_end·pc·S becomes M·(ym − (a/b)·yk) + K_eff·yk/b + C_end·(pc·S − (c_eff/b)·yk), so that
+    With K_eff = a·M + b·K + c_eff·C_x (C_x the dampers outside Rayleigh's αM + βK, along the
+    directions ``end_dofs``/``end_signs``), r_n = M·ym + K·yk + C_x·pc·S becomes
+    M·(ym − (a/b)·yk) + K_eff·yk/b + C_x·(pc·S − (c_eff/b)·yk), so that
     x_free = K_eff⁻¹·[M·(ym − (a/b)·yk) + the sparse parts] + yk/b: no product with K, whose
     diagonals would be a fifth of the step's working set (``inv_b`` = 1/b, ``c_over_b`` = c_eff/b)."""
     n = state.shape[1]
@@ -268,9 +270,13 @@ def _predict(state: np.ndarray, coef: np.ndarray, m_diag: np.ndarray, a_over_b: 
             rhs[i] += dm[i] * ym[i + d]
         for i in range(n - d):                         # below it, by symmetry
             rhs[i + d] += dm[i] * ym[i]
-    for e in range(end_dofs.size):
-        d = end_dofs[e]
-        rhs[d] += end_c[e] * (pc[0] * state[0, d] + pc[1] * state[1, d] + pc[2] * state[2, d] - c_over_b * yk[d])
+    for e in range(end_c.size):                    # C_x = Σ c·b·bᵀ, b = Σ signs·e_dofs
+        d0, d1 = end_dofs[e, 0], end_dofs[e, 1]
+        s0, s1 = end_signs[e, 0], end_signs[e, 1]
+        u = (s0 * (pc[0] * state[0, d0] + pc[1] * state[1, d0] + pc[2] * state[2, d0] - c_over_b * yk[d0])
+             + s1 * (pc[0] * state[0, d1] + pc[1] * state[1, d1] + pc[2] * state[2, d1] - c_over_b * yk[d1]))
+        rhs[d0] += end_c[e] * s0 * u
+        rhs[d1] += end_c[e] * s1 * u
     if af != 0.0:
         for e in range(lam.size):
             if lam[e] != 0.0:
@@ -595,7 +601,7 @@ def _exchange(finish: bool, forces: np.ndarray, positions: np.ndarray, guess: np
              update: np.ndarray,
              bl_dofs: np.ndarray, bl_signs: np.ndarray, bl_f0: np.ndarray, bl_k: np.ndarray, bl_c: np.ndarray,
              coef: np.ndarray, m_diag: np.ndarray, a_over_b: float, inv_b: float, c_over_b: float, kd: int,
-             end_dofs: np.ndarray, end_c: np.ndarray, pc: np.ndarray, af: float,
+             end_dofs: np.ndarray, end_signs: np.ndarray, end_c: np.ndarray, pc: np.ndarray, af: float,
              bands: np.ndarray, unit: np.ndarray, inv_diag2: np.ndarray,
              nl_dofs: np.ndarray, nl_signs: np.ndarray, f0: np.ndarray, damping: np.ndarray, h_coef: np.ndarray,
              kappa: np.ndarray, kt: np.ndarray, tol: float, max_block: int, max_murty: int, length: float
@@ -686,7 +692,8 @@ def _exchange(finish: bool, forces: np.ndarray, positions: np.ndarray, guess: np
     if missing:
         return 3
     # ---- predict the next step -----------------------------------------------------------------
-    x_free, q_new = _predict(new, coef, m_diag, a_over_b, inv_b, c_over_b, kd, end_dofs, end_c, pc, lam, bl_dofs,
+    x_free, q_new = _predict(new, coef, m_diag, a_over_b, inv_b, c_over_b, kd, end_dofs, end_signs, end_c, pc, lam,
+                             bl_dofs,
                             bl_signs, af, load_dofs, load_values, bands, unit, inv_diag2, nl_dofs, nl_signs, f0,
                             damping, h_coef, kappa, kt)
     p_x[:] = x_free

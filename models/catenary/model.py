@@ -2,14 +2,17 @@
 
 Equation of motion about the static equilibrium (displacements ``q`` in m and rad)::
 
-    M q̈ + C q̇ + K q + Σ_e b_e (F_e − F_e^lin) = f(t),      C = α M + β K
+    M q̈ + C q̇ + K q + Σ_e b_e (F_e − F_e^lin) = f(t),      C = α M + β K + C_x
+
+with C_x the dampers outside Rayleigh's law (:attr:`CatenaryModel.extra_dampers`: the absorbing
+ends, and the droppers' own stiffness-proportional term (β_d − β)·k_d where β_d ≠ β).
 
 ``K`` holds every element in its loaded state (droppers taut, supports loaded). The piecewise-linear
 ("bilinear") elements ``e`` — tension-only droppers, messenger supports that soften once unloaded —
 act along a direction ``b_e`` (a messenger DOF minus a contact-wire DOF for a dropper, minus the
 messenger DOF for a support) with extension ``δ_e = b_eᵀq``::
 
-    F_e^lin = F0_e + k_e δ_e + c_e δ̇_e            (c_e = β k_e, the element's share of C)
+    F_e^lin = F0_e + k_e δ_e + c_e δ̇_e            (c_e = β k_e, β_d k_e for a dropper: its share of C)
     F_e     = F_e^lin  if F_e^lin ≥ 0,  else  r_e F_e^lin
 
 with F0_e the static force and r_e the stiffness ratio of the second branch (0 for a dropper).
@@ -187,7 +190,7 @@ class CatenaryModel:
         # piecewise-linear elements: droppers (axial), messenger supports
         k_d = self.dropper_axial_stiffness()
         w_sup = dm.index(MESSENGER, "w", interior)
-        beta = p.damping.rayleigh_beta
+        alpha, beta, beta_d = p.damping.alpha, p.damping.beta, p.damping.dropper
         nd, ns = k_d.size, interior.size
         k_s = support_stiffness[1:-1]
         r_s = (p.supports.messenger_stiffness_uplift / p.supports.messenger_stiffness
@@ -196,7 +199,7 @@ class CatenaryModel:
             dofs=np.concatenate([np.stack([wm, wc], axis=1), np.stack([w_sup, np.full(ns, -1)], axis=1)]),
             signs=np.concatenate([np.tile([1.0, -1.0], (nd, 1)), np.tile([-1.0, 0.0], (ns, 1))]),
             stiffness=np.concatenate([k_d, k_s]),
-            damping=beta * np.concatenate([k_d, k_s]),
+            damping=np.concatenate([beta_d * k_d, beta * k_s]),
             static_force=np.concatenate([self.shape.dropper_force, self.shape.support_force]),
             ratio=np.concatenate([np.full(nd, 0.0 if d.tension_only else 1.0), np.full(ns, r_s)]),
             kind=np.concatenate([np.full(nd, DROPPER), np.full(ns, SUPPORT)]),
@@ -215,10 +218,27 @@ class CatenaryModel:
             self.end_dampers = (np.concatenate([wc_end, wm_end]), np.repeat(impedance, 2))
         b = self.bilinear.matrix(n)
         self.K = (k_lin + b @ sp.diags(self.bilinear.stiffness) @ b.T).tocsr()
-        self.C = (p.damping.rayleigh_alpha * self.M + beta * self.K).tocsr()
-        if self.end_dampers[0].size:
-            self.C = (self.C + diagonal(self.end_dampers[0], self.end_dampers[1], n)).tocsr()
-        self.rayleigh = (p.damping.rayleigh_alpha, beta)
+        #: dampers outside Rayleigh's αM + βK, each along a direction b = Σ signs·e_dofs (as the
+        #: piecewise-linear elements; an unused slot has dof 0 and sign 0), C_x = Σ c·b·bᵀ: the
+        #: absorbing ends, and the droppers' own stiffness-proportional term where it differs from
+        #: the wires' ((β_d − β)·k_d along each dropper)
+        end_dofs, end_c = self.end_dampers
+        x_dofs = [np.stack([end_dofs, np.zeros_like(end_dofs)], axis=1)]
+        x_signs = [np.tile([1.0, 0.0], (end_dofs.size, 1))]
+        x_c = [end_c]
+        if beta_d != beta and nd:
+            x_dofs.append(np.stack([wm, wc], axis=1))
+            x_signs.append(np.tile([1.0, -1.0], (nd, 1)))
+            x_c.append((beta_d - beta) * k_d)
+        dofs_x, signs_x, c_x = np.concatenate(x_dofs).astype(np.int64), np.concatenate(x_signs), np.concatenate(x_c)
+        self.extra_dampers = (dofs_x, signs_x, c_x)
+        self.C = (alpha * self.M + beta * self.K).tocsr()
+        if c_x.size:
+            used = signs_x.ravel() != 0.0                # the unused slots add no entry to C
+            cols = np.repeat(np.arange(c_x.size), 2)[used]
+            bx = sp.csr_matrix((signs_x.ravel()[used], (dofs_x.ravel()[used], cols)), shape=(n, c_x.size))
+            self.C = (self.C + bx @ sp.diags(c_x) @ bx.T).tocsr()
+        self.rayleigh = (alpha, beta)
 
     # ---- geometry queries -----------------------------------------------------------------------
     @property

@@ -425,16 +425,116 @@ class SupportParams:
                 values(self.steady_arm_mass, "steady_arm_masses"))
 
 
+def rayleigh_from_modal(zeta1: float, f1: float, zeta2: float, f2: float) -> tuple[float, float]:
+    """Rayleigh's (alpha 1/s, beta s) that give the damping ratio zeta1 at f1 and zeta2 at f2 (Hz).
+
+    With ζ(ω) = α/(2ω) + βω/2 at ω1 = 2πf1 and ω2 = 2πf2::
+
+        α = 2ω1ω2(ζ1ω2 − ζ2ω1)/(ω2² − ω1²),   β = 2(ζ2ω2 − ζ1ω1)/(ω2² − ω1²)
+    """
+    w1, w2 = 2.0 * np.pi * f1, 2.0 * np.pi * f2
+    den = w2 * w2 - w1 * w1
+    return 2.0 * w1 * w2 * (zeta1 * w2 - zeta2 * w1) / den, 2.0 * (zeta2 * w2 - zeta1 * w1) / den
+
+
+def rayleigh_ratio(alpha: float, beta: float, frequency: float) -> float:
+    """The modal damping ratio of Rayleigh's C = αM + βK at ``frequency`` (Hz): α/(2ω) + βω/2."""
+    w = 2.0 * np.pi * frequency
+    return alpha / (2.0 * w) + beta * w / 2.0
+
+
 @dataclass(frozen=True)
 class DampingParams:
-    """Rayleigh damping C = rayleigh_alpha·M + rayleigh_beta·K (alpha 1/s, beta s)."""
+    """Rayleigh damping C = α·M + β·K (alpha 1/s, beta s), with the droppers' own β.
+
+    α and β are either given (rayleigh_alpha, rayleigh_beta) or fitted to two measured modal damping
+    ratios: modal_ratios = [ζ1, ζ2] at modal_frequencies = [f1, f2] (Hz), which then take the place
+    of rayleigh_alpha and rayleigh_beta (:func:`rayleigh_from_modal`; refused where it would need a
+    negative α or β). The droppers' axial elements take the stiffness-proportional term of their own:
+    dropper_beta (s), or dropper_ratio ζ_d at dropper_frequency f_d (Hz), β_d = ζ_d/(π f_d) (the
+    ratio a mode of the droppers' stiffness alone has at f_d); none: the wires' β. The resolved
+    values are :attr:`alpha`, :attr:`beta` and :attr:`dropper`.
+    """
 
     rayleigh_alpha: float = 0.0125
     rayleigh_beta: float = 1.0e-4
+    #: measured modal damping ratios [ζ1, ζ2] (none: rayleigh_alpha and rayleigh_beta)
+    modal_ratios: tuple[float, ...] = ()
+    #: the frequencies of modal_ratios [f1, f2], Hz, f1 < f2
+    modal_frequencies: tuple[float, ...] = ()
+    #: the droppers' stiffness-proportional damping, s (none: the wires' β, or dropper_ratio)
+    dropper_beta: float | None = None
+    #: the droppers' damping ratio at dropper_frequency (Hz), instead of dropper_beta
+    dropper_ratio: float | None = None
+    dropper_frequency: float | None = None
 
     def __post_init__(self) -> None:
         check_non_negative("rayleigh_alpha", self.rayleigh_alpha)
         check_non_negative("rayleigh_beta", self.rayleigh_beta)
+        if self.modal_ratios or self.modal_frequencies:
+            for name in ("modal_ratios", "modal_frequencies"):
+                if len(getattr(self, name)) != 2:
+                    raise ParameterError(name, list(getattr(self, name)),
+                                         "needs two values (modal_ratios = [zeta1, zeta2] at "
+                                         "modal_frequencies = [f1, f2] Hz)")
+            for i, z in enumerate(self.modal_ratios):
+                check_finite(f"modal_ratios[{i}]", z)
+                if not 0.0 < z < 0.5:
+                    raise ParameterError(f"modal_ratios[{i}]", z, "must be a damping ratio above 0 and below 0.5")
+            f1, f2 = self.modal_frequencies
+            check_positive("modal_frequencies[0]", f1)
+            check_finite("modal_frequencies[1]", f2)
+            if not f2 > f1:
+                raise ParameterError("modal_frequencies", [f1, f2], "must be increasing (f1 < f2)")
+            (z1, z2) = self.modal_ratios
+            if z2 * f1 > z1 * f2:
+                raise ParameterError("modal_ratios", [z1, z2],
+                                     f"zeta2/zeta1 = {z2 / z1:.4g} above f2/f1 = {f2 / f1:.4g} (modal_frequencies) "
+                                     "would need a negative rayleigh alpha")
+            if z2 * f2 < z1 * f1:
+                raise ParameterError("modal_ratios", [z1, z2],
+                                     f"zeta1/zeta2 = {z1 / z2:.4g} above f2/f1 = {f2 / f1:.4g} (modal_frequencies) "
+                                     "would need a negative rayleigh beta")
+        if self.dropper_beta is not None:
+            check_non_negative("dropper_beta", self.dropper_beta)
+            if self.dropper_ratio is not None or self.dropper_frequency is not None:
+                raise ParameterError("dropper_ratio", self.dropper_ratio,
+                                     "give either dropper_beta or dropper_ratio with dropper_frequency, not both")
+        if (self.dropper_ratio is None) != (self.dropper_frequency is None):
+            raise ParameterError("dropper_frequency" if self.dropper_frequency is None else "dropper_ratio", None,
+                                 "dropper_ratio and dropper_frequency go together")
+        if self.dropper_ratio is not None and self.dropper_frequency is not None:
+            check_finite("dropper_ratio", self.dropper_ratio)
+            if not 0.0 <= self.dropper_ratio < 0.5:
+                raise ParameterError("dropper_ratio", self.dropper_ratio, "must be a damping ratio from 0 to below 0.5")
+            check_positive("dropper_frequency", self.dropper_frequency)
+
+    @property
+    def alpha(self) -> float:
+        """The mass-proportional coefficient in use, 1/s."""
+        return self._rayleigh[0]
+
+    @property
+    def beta(self) -> float:
+        """The wires' (and every other element's) stiffness-proportional coefficient in use, s."""
+        return self._rayleigh[1]
+
+    @property
+    def _rayleigh(self) -> tuple[float, float]:
+        if self.modal_ratios:
+            (z1, z2), (f1, f2) = self.modal_ratios, self.modal_frequencies
+            alpha, beta = rayleigh_from_modal(z1, f1, z2, f2)
+            return max(alpha, 0.0), max(beta, 0.0)       # rounding of a ratio right at a limit
+        return self.rayleigh_alpha, self.rayleigh_beta
+
+    @property
+    def dropper(self) -> float:
+        """The droppers' stiffness-proportional coefficient in use, s."""
+        if self.dropper_beta is not None:
+            return self.dropper_beta
+        if self.dropper_ratio is not None and self.dropper_frequency is not None:
+            return self.dropper_ratio / (np.pi * self.dropper_frequency)
+        return self.beta
 
 
 @dataclass(frozen=True)

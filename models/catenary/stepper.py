@@ -323,9 +323,10 @@ class CatenaryStepper(StepperBase):
         # rhs = [M K]·(coef·S): one small dense product, then one sparse product
         self._rhs_coef = np.stack([pm + self._alpha * pc, pk + self._beta * pc])
         self._mk = sp.hstack([model.M, model.K]).tocsr()
-        # dampers outside Rayleigh's C (the absorbing ends): their share of r_n, C_end·pc
+        # dampers outside Rayleigh's C (the absorbing ends, the droppers' own term): their share
+        # of r_n, C_x·pc
         self._pc = pc
-        self._end_dofs, self._end_c = model.end_dampers
+        self._end_dofs, self._end_signs, self._end_c = model.extra_dampers
         self._update = np.array([[c.d0, c.d1, c.d2], [c.c0, -c.c1, -c.c2]])
         self._state = np.zeros((3, n))
         self._version = 0
@@ -336,7 +337,7 @@ class CatenaryStepper(StepperBase):
             kd = self.half_bandwidth
             self._m_diag = self.kernels.diagonals(model.M, kd)
             self._bands = self.kernels.window_bands(self._unit_chol, kd)
-            # K_eff = a·M + b·K + c_eff·C_end: the compiled prediction needs no product with K
+            # K_eff = a·M + b·K + c_eff·C_x: the compiled prediction needs no product with K
             a, b = c.m_eff + c.c_eff * self._alpha, c.c_eff * self._beta + c.k_eff
             self._split = (a / b, 1.0 / b, c.c_eff / b)
             self._spare = np.zeros((3, n))                 # the state arrays swap: no allocation a step
@@ -500,8 +501,12 @@ class CatenaryStepper(StepperBase):
 
     def _known_rhs(self) -> np.ndarray:
         rhs = self._mk @ (self._rhs_coef @ self._state).ravel()
-        if self._end_dofs.size:
-            rhs[self._end_dofs] += self._end_c * (self._pc @ self._state[:, self._end_dofs])
+        if self._end_c.size:
+            # C_x·pc·S, C_x = Σ c·b·bᵀ (a slot of sign 0 adds nothing)
+            p = (self._pc @ self._state[:, self._end_dofs.ravel()]).reshape(-1, 2)
+            u = self._end_c * (self._end_signs[:, 0] * p[:, 0] + self._end_signs[:, 1] * p[:, 1])
+            for col in (0, 1):
+                np.add.at(rhs, self._end_dofs[:, col], self._end_signs[:, col] * u)
         return self._add_previous_loads(rhs)
 
     def _contact(self, i: int, position: float, x_free: np.ndarray) -> tuple[ContactPoint, np.ndarray]:
@@ -535,7 +540,7 @@ class CatenaryStepper(StepperBase):
         if self.kernels is not None:
             x_free, q = self.kernels.predict(
                 self._state, self._rhs_coef, self._m_diag, *self._split, self.half_bandwidth, self._end_dofs,
-                self._end_c, self._pc, self.lam, self._bl_dofs, self._bl_signs,
+                self._end_signs, self._end_c, self._pc, self.lam, self._bl_dofs, self._bl_signs,
                 self.coef.alpha_f, self.load_dofs, self.load_values, self._bands, self._unit_chol, self._inv_diag2,
                 self._nl_dofs, self._nl_signs, self._f0_nl, self._damping_nl, self._h_coef, self._kappa_nl, self._kt)
         else:
@@ -810,7 +815,7 @@ class _FusedArrays:
             st.w, st._lcp[:m, :m], st._z, kernels.column_windows(st._z, st.INFLUENCE_TOLERANCE),
             st.nonlinear.astype(np.int64), st._update, st._bl_dofs, st._bl_signs,
             bl.static_force, bl.stiffness, bl.damping, st._rhs_coef, st._m_diag, *st._split, st.half_bandwidth,
-            st._end_dofs, st._end_c, st._pc, st.coef.alpha_f, st._bands, st._unit_chol, st._inv_diag2,
+            st._end_dofs, st._end_signs, st._end_c, st._pc, st.coef.alpha_f, st._bands, st._unit_chol, st._inv_diag2,
             st._nl_dofs, st._nl_signs, st._f0_nl, st._damping_nl, st._h_coef, st._kappa_nl, st._kt,
             LCP_TOLERANCE, LCP_BLOCK_PIVOTS, LCP_MURTY_PIVOTS, float(model.length))
         mesh = (np.asarray(model.stations.x, float), np.ascontiguousarray(model.element_dofs, dtype=np.int64),

@@ -102,3 +102,65 @@ def test_pantograph_lists_must_match():
 def test_written_preset_is_valid_toml():
     data = tomllib.loads(load_preset("seed-350").to_toml())
     assert data["catenary"]["line"]["n_spans"] == 20
+
+
+def test_rayleigh_fitted_to_two_modal_ratios():
+    """ζ(ω) = α/(2ω) + βω/2 of the fitted law is ζ1 at f1 and ζ2 at f2 exactly (to rounding)."""
+    from models.catenary.params import DampingParams, rayleigh_from_modal, rayleigh_ratio
+    for z1, f1, z2, f2 in [(0.02, 1.0, 0.02, 20.0), (0.01, 0.9, 0.04, 12.0), (0.3, 2.0, 0.1, 50.0)]:
+        alpha, beta = rayleigh_from_modal(z1, f1, z2, f2)
+        assert alpha >= 0 and beta >= 0
+        assert rayleigh_ratio(alpha, beta, f1) == pytest.approx(z1, rel=1e-12)
+        assert rayleigh_ratio(alpha, beta, f2) == pytest.approx(z2, rel=1e-12)
+        d = DampingParams(modal_ratios=(z1, z2), modal_frequencies=(f1, f2))
+        assert (d.alpha, d.beta, d.dropper) == (alpha, beta, beta)
+    # the reference values: about 0.13 % at 1 Hz, 16 % at 500 Hz
+    d = DampingParams()
+    assert rayleigh_ratio(d.alpha, d.beta, 1.0) == pytest.approx(1.31e-3, rel=1e-2)
+    assert rayleigh_ratio(d.alpha, d.beta, 500.0) == pytest.approx(0.157, rel=1e-2)
+
+
+@pytest.mark.parametrize("fields, named", [
+    ({"modal_ratios": (0.02,), "modal_frequencies": (1.0, 20.0)}, "modal_ratios"),
+    ({"modal_ratios": (0.02, 0.02)}, "modal_frequencies"),
+    ({"modal_ratios": (0.0, 0.02), "modal_frequencies": (1.0, 20.0)}, "modal_ratios[0]"),
+    ({"modal_ratios": (0.02, 0.5), "modal_frequencies": (1.0, 20.0)}, "modal_ratios[1]"),
+    ({"modal_ratios": (0.02, 0.02), "modal_frequencies": (0.0, 20.0)}, "modal_frequencies[0]"),
+    ({"modal_ratios": (0.02, 0.02), "modal_frequencies": (20.0, 1.0)}, "modal_frequencies"),
+    ({"modal_ratios": (0.01, 0.3), "modal_frequencies": (1.0, 2.0)}, "modal_ratios"),      # α < 0
+    ({"modal_ratios": (0.3, 0.01), "modal_frequencies": (1.0, 2.0)}, "modal_ratios"),      # β < 0
+    ({"dropper_beta": -1e-4}, "dropper_beta"),
+    ({"dropper_beta": 1e-4, "dropper_ratio": 0.01, "dropper_frequency": 500.0}, "dropper_ratio"),
+    ({"dropper_ratio": 0.01}, "dropper_frequency"),
+    ({"dropper_frequency": 500.0}, "dropper_ratio"),
+    ({"dropper_ratio": 0.6, "dropper_frequency": 500.0}, "dropper_ratio"),
+])
+def test_damping_law_is_validated(fields, named):
+    from models.catenary.params import DampingParams
+    with pytest.raises(ParameterError) as err:
+        DampingParams(**fields)
+    assert named in str(err.value)
+
+
+def test_modal_damping_through_a_preset():
+    """The modal form and the droppers' own damping set by dotted name, resolved into α, β, β_d;
+    refused naming the field through the preset too."""
+    from models.catenary.params import rayleigh_from_modal
+    preset = load_preset("en50318-2002").replace(**{
+        "catenary.damping.modal_ratios": [0.02, 0.02], "catenary.damping.modal_frequencies": [1.0, 20.0],
+        "catenary.damping.dropper_ratio": 0.05, "catenary.damping.dropper_frequency": 500.0})
+    d = preset.catenary.damping
+    assert (d.alpha, d.beta) == rayleigh_from_modal(0.02, 1.0, 0.02, 20.0)
+    assert d.dropper == pytest.approx(2 * 0.05 / (2 * 3.141592653589793 * 500.0), rel=1e-12)
+    with pytest.raises(ParameterError, match="catenary.damping.modal_frequencies"):
+        load_preset("en50318-2002").replace(**{"catenary.damping.modal_ratios": [0.02, 0.02]})
+
+
+def test_shipped_presets_say_where_their_damping_comes_from():
+    """Every damping parameter a shipped preset sets has a note in its [assumed] or [derived] table."""
+    from models.presets.preset import preset_text
+    for name in available_presets():
+        data = tomllib.loads(preset_text(name))
+        notes = {**data.get("assumed", {}), **data.get("derived", {})}
+        for key in data["catenary"]["damping"]:
+            assert f"catenary.damping.{key}" in notes, (name, key)

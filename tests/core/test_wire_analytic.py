@@ -221,3 +221,66 @@ def test_wave_speed_of_split_pulse():
     assert speed == pytest.approx(c, rel=2e-2)
     assert h1 == pytest.approx(A / 2, rel=2e-2) and h2 == pytest.approx(A / 2, rel=2e-2)
     assert (x0 - l2) == pytest.approx(p2 - x0, rel=1e-6) and hl2 == pytest.approx(h2, rel=1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# (d) Rayleigh damping fitted to two measured modal damping ratios
+# --------------------------------------------------------------------------------------------
+
+def _damped_ratios(wire: Wire, C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped frequency ω (rad/s) and damping ratio ζ = −Re λ/|λ| of every mode of the damped
+    wire, from the eigenvalues λ of its first-order form, in order of |λ|."""
+    n = wire.ndof
+    M, K = wire.M.toarray(), wire.K.toarray()
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam = scipy.linalg.eigvals(a)
+    lam = lam[lam.imag > 0]
+    lam = lam[np.argsort(np.abs(lam))]
+    return np.abs(lam), -lam.real / np.abs(lam)
+
+
+def test_rayleigh_fitted_to_two_modes_gives_their_damping():
+    """α, β fitted to ζ1 = 2 % at the first mode (≈ 1.0 Hz) and ζ2 = 3 % at the 20th (≈ 20 Hz)
+    of a 60 m contact wire: the eigenvalues of the damped system show exactly those ratios
+    (to 1e-9), the modes between less, those outside more, as ζ(ω) = α/(2ω) + βω/2."""
+    from models.catenary.params import DampingParams, rayleigh_ratio
+    wire = Wire(60.0, 120, EI_CW, T_CW, RHO_A_CW)
+    f = fe_omega(wire, 30) / (2 * np.pi)
+    d = DampingParams(modal_ratios=(0.02, 0.03), modal_frequencies=(f[0], f[19]))
+    C = d.alpha * wire.M.toarray() + d.beta * wire.K.toarray()
+    omega, zeta = _damped_ratios(wire, C)
+    print(f"\n[fitted Rayleigh] f1 = {f[0]:.4f} Hz, f2 = {f[19]:.4f} Hz: alpha = {d.alpha:.5g} 1/s, "
+          f"beta = {d.beta:.5g} s; zeta = {zeta[0]:.6f}, {zeta[19]:.6f}; mode 10: {zeta[9]:.5f}")
+    assert zeta[0] == pytest.approx(0.02, abs=1e-9)
+    assert zeta[19] == pytest.approx(0.03, abs=1e-9)
+    assert np.allclose(zeta[:30], [rayleigh_ratio(d.alpha, d.beta, w / (2 * np.pi)) for w in omega[:30]],
+                       atol=1e-9, rtol=0)
+    assert zeta[1:19].max() < 0.03 and zeta[25] > 0.03
+
+
+def test_free_decay_shows_the_fitted_damping():
+    """A 60 m contact wire released from rest in its first mode, C fitted to ζ = 2 % at the first
+    mode and 2 % at 20 Hz, integrated with undamped Newmark (dt = 1 ms): the logarithmic decrement
+    of the mid-span displacement over ten periods gives ζ within 2 % of 0.02."""
+    from models.catenary.params import DampingParams
+    wire = Wire(60.0, 120, EI_CW, T_CW, RHO_A_CW)
+    k, m = wire.K.toarray(), wire.M.toarray()
+    lam, vecs = scipy.linalg.eigh(k, m, subset_by_index=[0, 0])
+    f1 = float(np.sqrt(lam[0]) / (2 * np.pi))
+    d = DampingParams(modal_ratios=(0.02, 0.02), modal_frequencies=(f1, 20.0))
+    integ = LinearIntegrator(wire.M, (d.alpha * wire.M + d.beta * wire.K).tocsr(), wire.K, 1e-3,
+                             GeneralizedAlpha.newmark())
+    integ.set_state(vecs[:, 0], np.zeros(wire.ndof))
+    mid = wire.w_dofs[wire.n // 2]
+    history = [integ.x[mid]]
+    while integ.time < 10.5 / f1:
+        integ.step()
+        history.append(integ.x[mid])
+    w = np.array(history)
+    peaks = [i for i in range(1, w.size - 1) if w[i] > w[i - 1] and w[i] >= w[i + 1] and w[i] > 0]
+    cycles = len(peaks) - 1
+    delta = np.log(w[peaks[0]] / w[peaks[-1]]) / cycles
+    zeta = delta / np.sqrt(4 * np.pi**2 + delta**2)
+    print(f"\n[free decay] f1 = {f1:.4f} Hz, {cycles} cycles: zeta = {zeta:.5f}")
+    assert cycles >= 9
+    assert zeta == pytest.approx(0.02, rel=2e-2)

@@ -48,7 +48,10 @@ def _relative(a, b):
     {"catenary.stitch_wire": STITCH_WIRE, "simulation.dropper_model": "beam"},
     {"catenary.line.ends": "absorbing", "simulation.start_position": 0.0},
     {"train.pantographs": 2, "train.spacing": 80.0, "simulation.start_position": 20.0, "simulation.duration": 3.6},
-], ids=["rod", "beam", "spring", "two-pantographs", "stitched-beam", "absorbing-ends", "off-the-line"])
+    {"catenary.damping.dropper_ratio": 0.02, "catenary.damping.dropper_frequency": 450.0,
+     "catenary.line.ends": "absorbing", "simulation.start_position": 0.0},
+], ids=["rod", "beam", "spring", "two-pantographs", "stitched-beam", "absorbing-ends", "off-the-line",
+        "dropper-damping"])
 def test_the_compiled_step_equals_the_numpy_step(changes):
     preset = short_line(spans=5, **{**CASE, "simulation.duration": 1.0, **changes})
     fast, numpy_step = _both(preset)

@@ -63,7 +63,8 @@ def test_dropper_damping_changes_the_dropper_clamp_mode_only():
     free = int(np.argmin(share[:40]))
     assert share[clamp] > 0.5 and share[free] < 1e-6
     before, after = _damped_ratio(base, omega[clamp]), _damped_ratio(changed, omega[clamp])
-    expected = d.alpha / (2 * omega[clamp]) + (d.beta * (1 - share[clamp]) + d.dropper * share[clamp]) * omega[clamp] / 2
+    s, w = share[clamp], omega[clamp]
+    expected = d.alpha / (2 * w) + (d.beta * (1 - s) + d.dropper * s) * w / 2
     print(f"\n[dropper damping] clamp mode {omega[clamp] / (2 * np.pi):.1f} Hz (share {share[clamp]:.2f}): "
           f"zeta {before:.5f} -> {after:.5f} (first order {expected:.5f}); mode at "
           f"{omega[free] / (2 * np.pi):.3f} Hz: {_damped_ratio(base, omega[free]):.7f} -> "

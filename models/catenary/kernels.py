@@ -816,8 +816,10 @@ def warm_up() -> None:
     offsets(state, out, dofs, signs, vals, vals, np.zeros(3), vals, vals)
     element_forces(out, out, dofs, signs, vals, vals, vals, vals)
     none = np.zeros(0, dtype=np.int64)
+    # the dampers outside Rayleigh's law (CatenaryModel.extra_dampers): dofs, signs, coefficients
+    extra = (np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2)), np.zeros(0))
     for bands in (window_bands(unit, kd), np.zeros((2, n, 0))):          # a window, and none
-        predict(state, coef, diag, 1.0, 1.0, 1.0, kd, none, np.zeros(0), np.zeros(3), vals, dofs, signs, 0.5, none,
+        predict(state, coef, diag, 1.0, 1.0, 1.0, kd, *extra, np.zeros(3), vals, dofs, signs, 0.5, none,
                 np.zeros(0), bands, unit, np.ones(n), dofs, signs, vals, vals, np.zeros(3), vals, vals)
     solve(np.zeros((2, n, 12)), unit, np.ones(n), kd, out)
     add_columns(out, 1.0, np.zeros((n, 2), order="F"), none, np.zeros(0))
@@ -840,7 +842,7 @@ def warm_up() -> None:
               np.zeros((c, c)))
     model = (0.5, np.eye(m + c, order="F")[:m, :m], np.zeros((n, m), order="F"), np.zeros((m, 2), dtype=np.int64),
              np.arange(m), coef, *nl, two,
-             two, two, coef, diag, 1.0, 1.0, 1.0, kd, none, np.zeros(0), np.zeros(3), 0.5, window_bands(unit, kd),
+             two, two, coef, diag, 1.0, 1.0, 1.0, kd, *extra, np.zeros(3), 0.5, window_bands(unit, kd),
              unit, np.ones(n), *nl, two, two, np.zeros(3), two, two, 1e-12, 20, 10_000, 1.0)
     forces = np.zeros(c)
     call: Any = exchange                                        # (numba's stub types no arguments)

@@ -200,7 +200,8 @@ def test_a_step_flushes_subnormals_and_leaves_the_callers_floating_point_mode_al
     coef = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])                     # ym = x, yk = 0
     m_diag = np.vstack([np.ones(n), np.zeros(n)])                            # M = I
     none, dofs, signs, one = np.zeros(0, dtype=np.int64), np.zeros((1, 2), dtype=np.int64), np.zeros((1, 2)), np.ones(1)
-    x_free, _ = kernels.predict(state, coef, m_diag, 0.0, 1.0, 0.0, kd, none, np.zeros(0), np.zeros(3), np.zeros(1),
+    no_dampers = (np.zeros((0, 2), dtype=np.int64), np.zeros((0, 2)), np.zeros(0))
+    x_free, _ = kernels.predict(state, coef, m_diag, 0.0, 1.0, 0.0, kd, *no_dampers, np.zeros(3), np.zeros(1),
                                 dofs, signs, 0.5, none, np.zeros(0), kernels.window_bands(unit, kd), unit, np.ones(n),
                                 dofs, signs, one, one, np.zeros(3), one, one)
     assert (x_free == 0.0).all()                # K_eff⁻¹·M·x of a subnormal x: flushed within the step

@@ -23,6 +23,7 @@ from master.cosim import fmu_parameters
 from master.fmu import DEFAULT_BUILD_DIR, UNITS, build_fmus
 from master.model_description import Experiment, set_case
 from master.native import NativeBinaries, NativeBuildError, compile_binaries, native_wanted
+from models import interface
 from models.catenary.irregularity import profile_text
 from models.coupling.case import preset_static_heads
 from models.coupling.slaves import CatenarySlave
@@ -109,7 +110,7 @@ def case_parameters(preset_ref: str, preset: Preset, *, overrides: str = "") -> 
 
 
 #: the component whose parameters each FMU of the case carries
-_COMPONENT = {"PantocatCatenary": "catenary", "PantocatPantograph": "pantograph", "PantocatVehicle": "vehicle"}
+_COMPONENT = {unit.model_identifier: unit.name for unit in interface.UNITS}
 
 
 def case_guid(generic_guid: str, starts: dict[str, Value], experiment: Experiment) -> str:

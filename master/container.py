@@ -30,7 +30,7 @@ from models.presets import Preset
 
 #: the container's outputs: (component's output, container output of pantograph k)
 OUTPUTS = (("pantograph", "contact_force"), ("pantograph", "head_height"), ("catenary", "wire_height"))
-_FILES = {"catenary": "PantocatCatenary", "pantograph": "PantocatPantograph", "vehicle": "PantocatVehicle"}
+_FILES = {unit.name: unit.model_identifier for unit in interface.UNITS}
 
 
 def check_container_out(out: Path) -> None:

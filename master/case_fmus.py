@@ -12,15 +12,13 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
 from master.cosim import fmu_parameters
-from master.fmu import DEFAULT_BUILD_DIR, UNITS, build_fmus
+from master.fmu import DEFAULT_BUILD_DIR, UNITS, build_fmus, rewrite_fmu
 from master.model_description import Experiment, set_case
 from master.native import NativeBinaries, NativeBuildError, compile_binaries, native_wanted
 from models import interface
@@ -125,32 +123,21 @@ def write_case_fmu(generic: Path, out: Path, starts: dict[str, Value], experimen
     """``generic`` (a built FMU) as the case FMU ``out``: ``starts`` as its start values, in its
     modelDescription and its resources, ``experiment`` as its DefaultExperiment, and a GUID of its
     own (the FMUs' own binary compiled again for it; where it cannot be, the generic GUID stays)."""
-    with zipfile.ZipFile(generic) as zin:
-        items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
-    root = ElementTree.fromstring(items["modelDescription.xml"])
-    set_case(root, starts, experiment)
-    identifier = root.find("CoSimulation").get("modelIdentifier", "")  # type: ignore[union-attr]
-    guid = case_guid(root.get("guid", ""), starts, experiment)
-    own = NativeBinaries(b"", b"").members(identifier)
-    if native_wanted() and all(name in items for name in own):
-        try:
-            with tempfile.TemporaryDirectory(prefix="pantocat-case-") as work:
-                items.update(compile_binaries(identifier, guid, Path(work)).members(identifier))
-            root.set("guid", guid)
-        except NativeBuildError as err:
-            _log.warning("%s keeps the generic FMU's GUID: %s", out, err)
-    items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
-    items[f"resources/{CASE_FILE}"] = json.dumps(starts, indent=1).encode("utf-8")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    partial = out.with_name(f".{out.name}.partial")
-    try:
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
-            for name, data in items.items():
-                zout.writestr(name, data)
-        os.replace(partial, out)
-    finally:
-        partial.unlink(missing_ok=True)
-    return out
+    def edit(root: ElementTree.Element, members: dict[str, bytes]) -> None:
+        set_case(root, starts, experiment)
+        identifier = root.find("CoSimulation").get("modelIdentifier", "")  # type: ignore[union-attr]
+        guid = case_guid(root.get("guid", ""), starts, experiment)
+        own = NativeBinaries(b"", b"").members(identifier)
+        if native_wanted() and all(name in members for name in own):
+            try:
+                with tempfile.TemporaryDirectory(prefix="pantocat-case-") as work:
+                    members.update(compile_binaries(identifier, guid, Path(work)).members(identifier))
+                root.set("guid", guid)
+            except NativeBuildError as err:
+                _log.warning("%s keeps the generic FMU's GUID: %s", out, err)
+        members[f"resources/{CASE_FILE}"] = json.dumps(starts, indent=1).encode("utf-8")
+
+    return rewrite_fmu(generic, out, edit)
 
 
 def experiment_of(preset: Preset) -> Experiment:

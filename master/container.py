@@ -15,14 +15,12 @@ from __future__ import annotations
 import logging
 import shutil
 import tempfile
-import zipfile
 from pathlib import Path
-from xml.etree import ElementTree
 
 from master.case_fmus import build_case_fmus, carried_preset, case_parameters, experiment_of
 from master.errors import FmuError, UsageError
 from master.files import OutputError, check_archive_out
-from master.fmu import DEFAULT_BUILD_DIR, UNITS
+from master.fmu import DEFAULT_BUILD_DIR, UNITS, rewrite_fmu
 from master.model_description import set_case
 from models import interface
 from models.interface import instance_name, port_name
@@ -110,13 +108,4 @@ def export_container(preset: Preset, preset_arg: str, out: Path, *, parallel: bo
 
 def _set_experiment(fmu: Path, preset: Preset) -> None:
     """The container's DefaultExperiment: the case's step and stop time."""
-    with zipfile.ZipFile(fmu) as zin:
-        items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
-    root = ElementTree.fromstring(items["modelDescription.xml"])
-    set_case(root, {}, experiment_of(preset))
-    items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        for name, data in items.items():
-            zout.writestr(name, data)
-    tmp.replace(fmu)
+    rewrite_fmu(fmu, fmu, lambda root, members: set_case(root, {}, experiment_of(preset)))

@@ -18,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -138,27 +138,43 @@ def _stage(stage: Path, script: Path) -> list[Path]:
     return [stage / script.name, package, stage / FMU_COMMON.name]
 
 
+def rewrite_fmu(source: Path, out: Path, edit: Callable[[ElementTree.Element, dict[str, bytes]], None]) -> Path:
+    """Write ``source`` (an FMU) to ``out`` changed by ``edit(root, members)``, which changes the
+    parsed modelDescription.xml ``root`` and any other archive member (name -> bytes) in place;
+    ``out`` is written beside itself and renamed (it may be ``source``): never half-written."""
+    with zipfile.ZipFile(source) as zin:
+        members = {i.filename: zin.read(i.filename) for i in zin.infolist()}
+    root = ElementTree.fromstring(members["modelDescription.xml"])
+    edit(root, members)
+    members["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    partial = out.with_name(f".{out.name}.partial")
+    try:
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zout:
+            for name, data in members.items():
+                zout.writestr(name, data)
+        os.replace(partial, out)
+    finally:
+        partial.unlink(missing_ok=True)
+    return out
+
+
 def _finish(fmu: Path, model_identifier: str, work: Path) -> None:
     """Rewrite the built FMU: modelDescription.xml with outputs that depend on no input directly
     (dependencies=""), the units and enumerations of :mod:`models.interface`, and the FMUs' own
     binary in place of pythonfmu's where it compiles here."""
-    with zipfile.ZipFile(fmu) as zin:
-        items = {i.filename: zin.read(i.filename) for i in zin.infolist()}
-    root = ElementTree.fromstring(items["modelDescription.xml"])
-    outputs = root.find("ModelStructure/Outputs")
-    if outputs is not None:
-        for unknown in outputs.findall("Unknown"):
-            unknown.set("dependencies", "")
-    declare_units(root, UNITS[model_identifier])
-    items["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True)
-    binaries = _native_binaries(model_identifier, root.get("guid", ""), work)
-    if binaries is not None:
-        items.update(binaries.members(model_identifier))
-    tmp = fmu.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-        for name, data in items.items():
-            zout.writestr(name, data)
-    tmp.replace(fmu)
+    def edit(root: ElementTree.Element, members: dict[str, bytes]) -> None:
+        outputs = root.find("ModelStructure/Outputs")
+        if outputs is not None:
+            for unknown in outputs.findall("Unknown"):
+                unknown.set("dependencies", "")
+        declare_units(root, UNITS[model_identifier])
+        binaries = _native_binaries(model_identifier, root.get("guid", ""), work)
+        if binaries is not None:
+            members.update(binaries.members(model_identifier))
+
+    rewrite_fmu(fmu, fmu, edit)
 
 
 def _native_binaries(model_identifier: str, guid: str, work: Path) -> NativeBinaries | None:

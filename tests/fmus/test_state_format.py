@@ -376,8 +376,13 @@ def _crafted(fmu, line, marker, binary):
     script = CRAFTED.replace("FRAME", inspect.getsource(_frame))
     proc = subprocess.run([sys.executable, "-c", script, str(fmu), str(line), str(marker), binary],
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+    lines = proc.stdout.strip().splitlines()
+    # pythonfmu's own binary is known to abort now and then at process exit, after the FMU was freed
+    # (docs/reliability.md, "Not yet done"): with it, a signal after the whole result was printed is
+    # that, not this test's concern; any other ending must be a clean exit
+    at_exit = binary == "stock" and proc.returncode < 0 and lines and lines[-1].startswith("{")
+    assert proc.returncode == 0 or at_exit, f"exit {proc.returncode}: " + proc.stderr[-3000:]
+    return json.loads(lines[-1])
 
 
 @pytest.mark.fmu
